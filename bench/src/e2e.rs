@@ -74,6 +74,7 @@ fn measure(seconds: f64) -> Result<String, String> {
         role: Role::All,
         duration: seconds,
         mcap: None,
+        live: None,
     };
     let result = run::run(&opts).map_err(|e| e.to_string());
     done.store(true, Ordering::Relaxed);

@@ -12,10 +12,12 @@
 //! - [`config`]: the one TOML file of a run.
 //! - [`run`]: roles, threads or processes, the recorder and the report of
 //!   `teleop run`.
+//! - [`live`]: the Foxglove WebSocket live view of `teleop run --live`.
 
 pub mod config;
 pub mod executor;
 pub mod link;
+pub mod live;
 pub mod loops;
 pub mod record;
 pub mod run;

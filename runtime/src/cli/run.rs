@@ -1,6 +1,7 @@
 //! `teleop run`: the teleoperation on real-time threads, with the
 //! simulated devices as hardware in the loop by default.
 
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -8,6 +9,7 @@ use std::sync::Arc;
 use clap::Args;
 
 use teleop_runtime::config::RunConfig;
+use teleop_runtime::live;
 use teleop_runtime::run::{self, Role, RunOptions, report};
 
 /// Arguments of `teleop run`.
@@ -35,6 +37,15 @@ pub struct RunArgs {
     /// (opens in Foxglove).
     #[arg(long)]
     mcap: Option<PathBuf>,
+    /// Serve the run live to Foxglove (Open connection, Foxglove
+    /// WebSocket, ws://127.0.0.1:8765): the channels of --mcap, from the
+    /// recorder, never a loop.
+    #[arg(long)]
+    live: bool,
+    /// Where the live view listens (IP:port; implies --live). Loopback
+    /// unless another address is given here.
+    #[arg(long, value_name = "IP:PORT")]
+    live_addr: Option<SocketAddr>,
 }
 
 /// `20s`, `1.5m`, `500ms`, `20` → seconds.
@@ -58,6 +69,22 @@ fn parse_duration(s: &str) -> Result<f64, String> {
         Ok(v)
     } else {
         Err(format!("`{s}`: a duration must be > 0 and at most a day"))
+    }
+}
+
+/// The live view's address: `--live-addr` if given (saying so when it is
+/// not loopback), else [`live::DEFAULT_ADDR`] with `--live`.
+fn live_addr(live: bool, addr: Option<SocketAddr>) -> Option<SocketAddr> {
+    match addr {
+        Some(a) if !live::is_local(a) => {
+            eprintln!(
+                "teleop run: --live-addr {a} is not a loopback address: whoever reaches this host on port {} sees the run",
+                a.port()
+            );
+            Some(a)
+        }
+        Some(a) => Some(a),
+        None => live.then_some(live::DEFAULT_ADDR),
     }
 }
 
@@ -99,6 +126,7 @@ pub fn run(args: RunArgs) -> ExitCode {
         role: args.role,
         duration,
         mcap: args.mcap.clone(),
+        live: live_addr(args.live, args.live_addr),
     };
     let result = match run::run(&opts) {
         Ok(r) => r,

@@ -1,5 +1,6 @@
 //! What goes into a recording: the recorder's sink for `teleop run` (one
-//! channel per recorded topic) and the trace of a `teleop sim` scenario.
+//! channel per recorded topic, to an MCAP file and/or the live view) and
+//! the trace of a `teleop sim` scenario.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -9,21 +10,25 @@ use teleop_topics::{HapticState, LoopDiag, MasterState, UavTruth, VpState};
 
 use super::json::{JsonMessage, trace_rows, trace_schema};
 use super::mcap::{ChannelId, McapError, McapFile, write_provenance};
+use crate::live::{LiveChannel, LiveServer};
 
-/// The recorder's MCAP sink: `haptic/state`, `master/state`, `uav/truth`,
-/// `vp/state` and `diag/loops`, every sample the recorder drains.
+/// The recorder's sink: `haptic/state`, `master/state`, `uav/truth`,
+/// `vp/state` and `diag/loops`, every sample the recorder drains, to an
+/// MCAP file, the live view (`teleop run --live`), or both: every channel
+/// added with [`add_json_channel`](Self::add_json_channel) goes to each.
 #[derive(Debug)]
 pub struct TopicSink {
-    file: McapFile,
-    channels: [(&'static str, ChannelId); 5],
+    file: Option<McapFile>,
+    live: Option<LiveServer>,
+    channels: Vec<(&'static str, SinkChannel)>,
     buf: Vec<u8>,
 }
 
-fn channel<T: JsonMessage>(f: &mut McapFile) -> Result<(&'static str, ChannelId), McapError> {
-    Ok((
-        T::TOPIC,
-        f.add_json_channel(T::TOPIC, T::SCHEMA_NAME, &T::schema())?,
-    ))
+/// A channel of a [`TopicSink`], in each of its outputs.
+#[derive(Debug, Clone, Copy)]
+pub struct SinkChannel {
+    file: Option<ChannelId>,
+    live: Option<LiveChannel>,
 }
 
 impl TopicSink {
@@ -35,47 +40,118 @@ impl TopicSink {
         config_toml: &str,
         run: BTreeMap<String, String>,
     ) -> Result<Self, McapError> {
-        let mut file = McapFile::create(path)?;
-        let channels = [
-            channel::<HapticState>(&mut file)?,
-            channel::<MasterState>(&mut file)?,
-            channel::<UavTruth>(&mut file)?,
-            channel::<VpState>(&mut file)?,
-            channel::<LoopDiag>(&mut file)?,
-        ];
-        write_provenance(&mut file, config_toml)?;
-        file.metadata("run", run)?;
-        Ok(Self {
-            file,
-            channels,
+        Self::open(Some(path), None, config_toml, run)
+    }
+
+    /// The five channels to an MCAP file at `path` (with the metadata of
+    /// [`create`](Self::create)) if given, and to `live` if given.
+    pub fn open(
+        path: Option<&Path>,
+        live: Option<LiveServer>,
+        config_toml: &str,
+        run: BTreeMap<String, String>,
+    ) -> Result<Self, McapError> {
+        let mut sink = Self {
+            file: path.map(McapFile::create).transpose()?,
+            live,
+            channels: Vec::with_capacity(8),
             buf: Vec::with_capacity(1024),
-        })
+        };
+        sink.topic::<HapticState>()?;
+        sink.topic::<MasterState>()?;
+        sink.topic::<UavTruth>()?;
+        sink.topic::<VpState>()?;
+        sink.topic::<LoopDiag>()?;
+        if let Some(f) = &mut sink.file {
+            write_provenance(f, config_toml)?;
+            f.metadata("run", run)?;
+        }
+        Ok(sink)
+    }
+
+    fn topic<T: JsonMessage>(&mut self) -> Result<(), McapError> {
+        let ch = self.add_json_channel(T::TOPIC, T::SCHEMA_NAME, &T::schema())?;
+        self.channels.push((T::TOPIC, ch));
+        Ok(())
+    }
+
+    /// A channel `topic` of JSON messages described by the JSON Schema
+    /// `schema` (named `schema_name`), in the file and the live view.
+    pub fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &serde_json::Value,
+    ) -> Result<SinkChannel, McapError> {
+        let file = match &mut self.file {
+            Some(f) => Some(f.add_json_channel(topic, schema_name, schema)?),
+            None => None,
+        };
+        let live = self
+            .live
+            .as_mut()
+            .map(|l| l.add_json_channel(topic, schema_name, schema));
+        Ok(SinkChannel { file, live })
+    }
+
+    /// One message on `channel` to each output: `json` logged (and
+    /// published) at `t_ns`, numbered `sequence`. A file error ends the
+    /// file (returned once; later writes go to the live view only); the
+    /// live view never fails nor waits.
+    pub fn write_json(
+        &mut self,
+        channel: SinkChannel,
+        sequence: u32,
+        t_ns: u64,
+        json: &[u8],
+    ) -> Result<(), McapError> {
+        if let (Some(l), Some(ch)) = (&self.live, channel.live) {
+            l.write(ch, t_ns, json);
+        }
+        if let (Some(f), Some(ch)) = (&mut self.file, channel.file)
+            && let Err(e) = f.write(ch, sequence, t_ns, json)
+        {
+            self.file = None;
+            return Err(e);
+        }
+        Ok(())
     }
 
     /// Write one sample, logged and published at its own `t_ns`.
     pub fn write<T: JsonMessage>(&mut self, sample: &T) -> Result<(), McapError> {
         let Some(&(_, ch)) = self.channels.iter().find(|(t, _)| *t == T::TOPIC) else {
             return Err(McapError {
-                path: self.file.path().to_owned(),
+                path: self.path().map(Path::to_owned).unwrap_or_default(),
                 op: super::mcap::McapOp::Channel,
                 cause: format!("no channel for topic `{}`", T::TOPIC),
             });
         };
-        self.buf.clear();
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
         // Writing a Value into a Vec cannot fail.
-        let _ = serde_json::to_writer(&mut self.buf, &sample.to_json());
-        self.file
-            .write(ch, sample.seq() as u32, sample.t_ns(), &self.buf)
+        let _ = serde_json::to_writer(&mut buf, &sample.to_json());
+        let r = self.write_json(ch, sample.seq() as u32, sample.t_ns(), &buf);
+        self.buf = buf;
+        r
     }
 
-    /// The file's path.
-    pub fn path(&self) -> &Path {
-        self.file.path()
+    /// The file's path, while the file is being written.
+    pub fn path(&self) -> Option<&Path> {
+        self.file.as_ref().map(McapFile::path)
     }
 
-    /// Finish the file; the number of messages written.
+    /// The live view, if there is one.
+    pub fn live(&self) -> Option<&LiveServer> {
+        self.live.as_ref()
+    }
+
+    /// Finish the file and stop the live view; the number of messages
+    /// written to the file (0 without one).
     pub fn finish(self) -> Result<u64, McapError> {
-        self.file.finish()
+        if let Some(l) = self.live {
+            l.stop();
+        }
+        self.file.map_or(Ok(0), McapFile::finish)
     }
 }
 

@@ -11,6 +11,7 @@ pub mod signals;
 pub mod thread;
 
 use std::collections::BTreeMap;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,6 +22,7 @@ use teleop_topics::open_node;
 
 use crate::config::{RunConfig, ThreadSpec};
 use crate::executor::{Clock, MonotonicClock, RtSettings};
+use crate::live::{LiveError, LiveServer};
 use crate::record::sink::TopicSink;
 use crate::supervisor::{self, Heartbeat, SupervisorReport};
 use recorder::Recording;
@@ -71,6 +73,9 @@ pub struct RunOptions {
     /// Also record every drained sample to this MCAP file (the process
     /// must run the recorder).
     pub mcap: Option<PathBuf>,
+    /// Also serve every drained sample live (Foxglove WebSocket) on this
+    /// address (the process must run the recorder).
+    pub live: Option<SocketAddr>,
 }
 
 /// A run that could not start or ended in error.
@@ -86,6 +91,8 @@ pub enum RunError {
     Recorder(String),
     /// A loop ran no cycle within 5 s of the start (names it).
     NoFirstCycle(String),
+    /// The live view could not start (names the address).
+    Live(LiveError),
 }
 
 impl core::fmt::Display for RunError {
@@ -96,6 +103,7 @@ impl core::fmt::Display for RunError {
             Self::Panicked(n) => write!(f, "loop `{n}` panicked"),
             Self::Recorder(e) => write!(f, "{e}"),
             Self::NoFirstCycle(n) => write!(f, "loop `{n}` ran no cycle within 5 s of the start"),
+            Self::Live(e) => write!(f, "{e}"),
         }
     }
 }
@@ -215,8 +223,25 @@ fn join<S>(
 pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     let cfg = &opts.cfg;
     let records = opts.role.runs(Role::Recorder) && cfg.rt.rt.record;
-    // The MCAP file is created before any loop starts, so a bad path
-    // stops nothing.
+    // The MCAP file and the live server are set up before any loop
+    // starts, so a bad path or a taken port stops nothing.
+    if let (Some(addr), false) = (opts.live, records) {
+        return Err(RunError::Recorder(format!(
+            "--live {addr}: role `{}` does not record here (run `all` or `recorder` with rt.record = true)",
+            opts.role.name()
+        )));
+    }
+    let live = opts
+        .live
+        .map(LiveServer::start)
+        .transpose()
+        .map_err(RunError::Live)?;
+    if let Some(l) = &live {
+        eprintln!(
+            "teleop run: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)",
+            l.local_addr()
+        );
+    }
     let sink = match &opts.mcap {
         Some(path) if !records => {
             return Err(RunError::Recorder(format!(
@@ -225,11 +250,11 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
                 opts.role.name()
             )));
         }
-        Some(path) => Some(
-            TopicSink::create(path, &cfg.merged, run_metadata(opts))
+        path if path.is_some() || live.is_some() => Some(
+            TopicSink::open(path.as_deref(), live, &cfg.merged, run_metadata(opts))
                 .map_err(|e| RunError::Recorder(format!("recorder: {e}")))?,
         ),
-        None => None,
+        _ => None,
     };
     let stop = signals::stop_flag();
     let clock = MonotonicClock::new();

@@ -165,9 +165,9 @@ fn keep<T>(ring: &mut Vec<T>, v: T) {
 }
 
 impl Recorder<'_> {
-    /// Append `sample` to the MCAP sink, if there is one. The first
-    /// write error closes the sink for good (said once, kept for the
-    /// report); the trace goes on.
+    /// Append `sample` to the sink (MCAP file, live view), if there is
+    /// one. The first write error ends the file for good (said once,
+    /// kept for the report); the trace and the live view go on.
     fn log<T: JsonMessage>(&mut self, sample: &T) {
         if let Some(s) = &mut self.sink
             && let Err(e) = s.write(sample)
@@ -175,7 +175,6 @@ impl Recorder<'_> {
             let msg = format!("recorder: {e}");
             eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
             self.mcap_error = Some(msg);
-            self.sink = None;
         }
     }
 
