@@ -34,6 +34,9 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Print the documented default run configuration, or check a file.
     Config(cli::config::ConfigArgs),
+    /// Draw the PNG figures of an MCAP recording (`sim --mcap` or `run
+    /// --mcap`): the same figures the run drew.
+    Plot(cli::plot::PlotArgs),
     /// Run the benchmarks (the `teleop-bench` binary built next to this one).
     Bench(cli::bench::BenchArgs),
 }
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
         Command::Sim(args) => cli::sim::run(args),
         Command::Run(args) => cli::run::run(args),
         Command::Config(args) => cli::config::run(args),
+        Command::Plot(args) => cli::plot::run(args),
         Command::Bench(args) => cli::bench::run(args),
     }
 }

@@ -114,6 +114,115 @@ fn read_with_python(path: &Path) -> serde_json::Value {
         .unwrap_or_else(|e| panic!("reader output is not JSON ({e}): {}", text(&out)))
 }
 
+/// Reads the 3-D channels (`/tf`, `/scene`) with Python's reader and
+/// prints one JSON report: the schema names, the message counts, the
+/// `(parent, child)` frame pairs seen, whether every transform has a
+/// timestamp, frame ids, a translation and a normalized rotation
+/// quaternion, and per scene entity id its frame and primitive counts.
+const CHECK_3D_PY: &str = r#"
+import json, math, sys
+from mcap.reader import make_reader
+out = {"schemas": {}, "counts": {}, "pairs": [], "transforms_ok": True, "entities": {}, "first_tf": None}
+def num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    for schema, channel, message in r.iter_messages(topics=["/tf", "/scene"]):
+        t = channel.topic
+        out["schemas"][t] = [schema.name, schema.encoding, channel.message_encoding]
+        out["counts"][t] = out["counts"].get(t, 0) + 1
+        v = json.loads(message.data)
+        if t == "/tf":
+            if out["first_tf"] is None:
+                out["first_tf"] = v
+            for tr in v["transforms"]:
+                ts, tl, q = tr["timestamp"], tr["translation"], tr["rotation"]
+                ok = (isinstance(ts["sec"], int) and isinstance(ts["nsec"], int)
+                      and 0 <= ts["nsec"] < 10**9
+                      and ts["sec"] * 10**9 + ts["nsec"] == message.log_time
+                      and all(num(tl[k]) for k in "xyz")
+                      and all(num(q[k]) for k in "xyzw")
+                      and abs(math.sqrt(sum(q[k] ** 2 for k in "xyzw")) - 1.0) < 1e-9
+                      and isinstance(tr["parent_frame_id"], str)
+                      and isinstance(tr["child_frame_id"], str))
+                if not ok:
+                    out["transforms_ok"] = False
+                p = [tr["parent_frame_id"], tr["child_frame_id"]]
+                if p not in out["pairs"]:
+                    out["pairs"].append(p)
+        else:
+            for e in v["entities"]:
+                out["entities"][e["id"]] = {
+                    "frame_id": e["frame_id"],
+                    "frame_locked": e["frame_locked"],
+                    **{k: len(e[k]) for k in ["spheres", "cubes", "cylinders", "lines", "arrows"]},
+                }
+print(json.dumps(out))
+"#;
+
+fn read_3d_with_python(path: &Path) -> serde_json::Value {
+    let out = Command::new(python_with_mcap())
+        .args(["-c", CHECK_3D_PY])
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python 3-D check on {}: {}",
+        path.display(),
+        text(&out)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("reader output is not JSON ({e}): {}", text(&out)))
+}
+
+/// The 3-D channels of a UAV recording of `seconds` seconds: Foxglove's
+/// schema names, `world → ned → uav / virtual_point`, about 50 Hz, the
+/// obstacle (μ and d spheres) and the virtual point in the scene. A
+/// real-time run (`rt`) may lose rows to a late recorder: at most 50 Hz
+/// and at least half of it there.
+fn check_uav_3d(path: &Path, seconds: f64, rt: bool) {
+    let r = read_3d_with_python(path);
+    assert_eq!(
+        r["schemas"]["/tf"],
+        serde_json::json!(["foxglove.FrameTransforms", "jsonschema", "json"]),
+        "{r}"
+    );
+    assert_eq!(
+        r["schemas"]["/scene"],
+        serde_json::json!(["foxglove.SceneUpdate", "jsonschema", "json"]),
+        "{r}"
+    );
+    assert_eq!(r["transforms_ok"], true, "{r}");
+    for pair in [["world", "ned"], ["ned", "uav"], ["ned", "virtual_point"]] {
+        assert!(
+            r["pairs"]
+                .as_array()
+                .unwrap()
+                .contains(&serde_json::json!(pair)),
+            "no {pair:?} transform: {r}"
+        );
+    }
+    let tf = r["counts"]["/tf"].as_f64().unwrap_or(0.0);
+    let want = 50.0 * seconds;
+    let ok = if rt {
+        tf >= 0.5 * want && tf <= want + 2.0
+    } else {
+        (tf - want).abs() <= 2.0
+    };
+    assert!(ok, "{tf} /tf messages in {seconds} s (50 Hz expected)");
+    let world_ned = &r["first_tf"]["transforms"][0];
+    assert_eq!(world_ned["child_frame_id"], "ned");
+    assert_eq!(world_ned["rotation"]["x"], 1.0, "180° about x: {world_ned}");
+    let obs = &r["entities"]["obstacles"];
+    assert_eq!(obs["frame_id"], "ned", "{r}");
+    // uav_teleop's one obstacle: its μ and d spheres.
+    assert_eq!(obs["spheres"], 2, "{r}");
+    assert_eq!(r["entities"]["virtual_point"]["frame_id"], "virtual_point");
+    assert_eq!(r["entities"]["virtual_point"]["frame_locked"], true);
+    assert_eq!(r["entities"]["uav"]["frame_id"], "uav");
+}
+
 fn check_topic(report: &serde_json::Value, topic: &str, schema: &str) {
     let t = &report["topics"][topic];
     assert!(t.is_object(), "no channel `{topic}` in {report}");
@@ -181,6 +290,39 @@ fn sim_recording_opens_with_python_mcap() {
         serde_json::from_str(r["metadata"]["summary"]["json"].as_str().unwrap()).unwrap();
     assert!(summary["checks"].is_array(), "{summary}");
     assert_eq!(r["metadata"]["scenario"]["name"], "uav_teleop");
+    check_uav_3d(&file, 2.0, false);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A WMR recording's 3-D view: `world → wmr`, the walls of the corner
+/// scenario as boxes in `world`, three sonar rays in `wmr`.
+#[test]
+fn sim_wmr_recording_has_the_3d_view() {
+    let dir = scratch("wmr");
+    let file = dir.join("wmr.mcap");
+    let cfg = dir.join("short.toml");
+    std::fs::write(&cfg, "[run]\nduration = 2.0\n").unwrap();
+    let out = Command::new(teleop())
+        .args(["sim", "wmr_fig5_11_corner", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--mcap")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
+    let r = read_3d_with_python(&file);
+    assert_eq!(r["schemas"]["/tf"][0], "foxglove.FrameTransforms", "{r}");
+    assert_eq!(r["schemas"]["/scene"][0], "foxglove.SceneUpdate", "{r}");
+    assert_eq!(r["transforms_ok"], true, "{r}");
+    assert_eq!(r["pairs"], serde_json::json!([["world", "wmr"]]), "{r}");
+    let sonar = &r["entities"]["sonar"];
+    assert_eq!(sonar["frame_id"], "wmr", "{r}");
+    assert_eq!(sonar["lines"], 1, "{r}");
+    // The corner: two walls.
+    assert_eq!(r["entities"]["obstacles"]["cubes"], 2, "{r}");
+    assert_eq!(r["entities"]["obstacles"]["frame_id"], "world", "{r}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -228,9 +370,15 @@ fn run_recording_opens_with_python_mcap() {
         ("uav/truth", "teleop.UavTruth"),
         ("vp/state", "teleop.VpState"),
         ("diag/loops", "teleop.LoopDiag"),
+        ("trace", "teleop.TraceRow"),
+        ("/tf", "foxglove.FrameTransforms"),
+        ("/scene", "foxglove.SceneUpdate"),
     ] {
         check_topic(&r, topic, schema);
     }
+    check_uav_3d(&file, 3.0, true);
+    assert_eq!(r["metadata"]["scenario"]["name"], "uav_teleop_rt");
+    assert!(r["metadata"]["figures"]["json"].is_string());
     // 3 s of a 1 kHz master: far more than a few hundred samples.
     let master = r["topics"]["master/state"]["count"].as_u64().unwrap();
     assert!(master > 500, "master/state: {master} messages");

@@ -2,5 +2,6 @@
 
 pub mod bench;
 pub mod config;
+pub mod plot;
 pub mod run;
 pub mod sim;

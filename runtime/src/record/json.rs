@@ -242,6 +242,33 @@ json_message!(
     ]
 );
 
+/// The topic of a recording's trace rows.
+pub const TRACE_TOPIC: &str = "trace";
+
+/// The trace's columns in order as JSON (`[[name, unit], …]`), kept in
+/// the `trace` metadata: a row object's keys come out sorted.
+pub fn trace_columns(trace: &Trace) -> String {
+    let cols: Vec<[&str; 2]> = trace
+        .columns()
+        .iter()
+        .map(|c| [c.name.as_str(), c.unit.as_str()])
+        .collect();
+    serde_json::to_string(&cols).unwrap_or_default()
+}
+
+/// One row (`values` in the order of `names`) as a JSON object written
+/// into `buf` (cleared first).
+pub fn write_row(names: &[String], values: &[f64], buf: &mut Vec<u8>) {
+    let m: Map<String, Value> = names
+        .iter()
+        .zip(values)
+        .map(|(n, v)| (n.clone(), Value::from(*v)))
+        .collect();
+    buf.clear();
+    // Writing a Value into a Vec cannot fail.
+    let _ = serde_json::to_writer(buf, &m);
+}
+
 /// The JSON Schema of a trace's rows: one number per column, its unit in
 /// the description.
 pub fn trace_schema(trace: &Trace) -> Value {

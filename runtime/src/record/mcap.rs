@@ -8,6 +8,8 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use ::mcap::records::{MessageHeader, Metadata};
 use ::mcap::{WriteOptions, Writer};
@@ -85,6 +87,7 @@ pub struct McapFile {
     path: PathBuf,
     failed: Option<McapError>,
     messages: u64,
+    shared: Arc<AtomicU64>,
 }
 
 impl core::fmt::Debug for McapFile {
@@ -121,6 +124,7 @@ impl McapFile {
             path: path.to_owned(),
             failed: None,
             messages: 0,
+            shared: Arc::new(AtomicU64::new(0)),
         })
     }
 
@@ -132,6 +136,12 @@ impl McapFile {
     /// Messages written so far.
     pub fn messages(&self) -> u64 {
         self.messages
+    }
+
+    /// The number of messages written so far, readable from another
+    /// thread (a progress line) while this one writes.
+    pub fn messages_counter(&self) -> Arc<AtomicU64> {
+        self.shared.clone()
     }
 
     fn with<T>(
@@ -193,6 +203,7 @@ impl McapFile {
         };
         self.with(McapOp::Message, |w| w.write_to_known_channel(&header, json))?;
         self.messages += 1;
+        self.shared.store(self.messages, Ordering::Relaxed);
         Ok(())
     }
 

@@ -4,10 +4,21 @@
 //!   metadata records, write errors that name the file).
 //! - [`json`]: the JSON form and JSON Schema of each topic's samples.
 //! - [`sink`]: the recorder's sink (the five recorded topics of
-//!   `teleop run`) and the trace of `teleop sim`.
+//!   `teleop run`, its trace) and the trace of `teleop sim`.
+//! - [`figures`]: the scenario's figures kept as metadata.
+//! - [`foxglove`], [`scene`]: the 3-D view in Foxglove's schemas.
+//! - [`read`]: reading a recording back for `teleop plot`.
+//! - [`run_trace`]: the trace and 3-D view of a `teleop run` recording.
+//! - [`progress`]: the progress of a `teleop run` on stderr.
 
+pub mod figures;
+pub mod foxglove;
 pub mod json;
 pub mod mcap;
+pub mod progress;
+pub mod read;
+pub mod run_trace;
+pub mod scene;
 pub mod sink;
 
 /// The git revision this binary was built from (`unknown` outside git).

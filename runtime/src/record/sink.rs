@@ -5,11 +5,43 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use teleop_sim::scenario::Outcome;
+use teleop_sim::scenario::{FigureSpec, Outcome};
+use teleop_sim::trace::Trace;
 use teleop_topics::{HapticState, LoopDiag, MasterState, UavTruth, VpState};
 
-use super::json::{JsonMessage, trace_rows, trace_schema};
+use super::figures;
+use super::json::{JsonMessage, TRACE_TOPIC, trace_columns, trace_rows, trace_schema};
+use super::foxglove::{
+    FRAME_TRANSFORMS, SCENE_UPDATE, frame_transforms_schema, scene_update_schema,
+};
 use super::mcap::{ChannelId, McapError, McapFile, write_provenance};
+use super::scene::{Frame, SCENE_TOPIC, TF_TOPIC, View};
+
+/// The metadata records `teleop plot` reads: `scenario` (name, and seed
+/// if known), `trace` (the columns in order) and `figures`.
+pub fn plot_metadata(
+    scenario: &str,
+    seed: Option<u64>,
+    trace: &Trace,
+    figs: &[FigureSpec],
+) -> [(&'static str, BTreeMap<String, String>); 3] {
+    let mut s = BTreeMap::from([("name".to_owned(), scenario.to_owned())]);
+    if let Some(seed) = seed {
+        s.insert("seed".to_owned(), seed.to_string());
+    }
+    [
+        ("scenario", s),
+        (
+            "trace",
+            BTreeMap::from([("columns".to_owned(), trace_columns(trace))]),
+        ),
+        (
+            "figures",
+            BTreeMap::from([("json".to_owned(), figures::to_json(figs).to_string())]),
+        ),
+    ]
+}
+
 use crate::live::{LiveChannel, LiveServer};
 
 /// The recorder's sink: `haptic/state`, `master/state`, `uav/truth`,
@@ -145,6 +177,29 @@ impl TopicSink {
         self.live.as_ref()
     }
 
+    /// The file's message count, readable from another thread (see
+    /// [`McapFile::messages_counter`]), if there is a file.
+    pub fn messages_counter(&self) -> Option<std::sync::Arc<std::sync::atomic::AtomicU64>> {
+        self.file.as_ref().map(McapFile::messages_counter)
+    }
+
+    /// A metadata record in the file (if there is one still being
+    /// written; the live view has no metadata).
+    pub fn metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), McapError> {
+        let Some(f) = &mut self.file else {
+            return Ok(());
+        };
+        let r = f.metadata(name, entries);
+        if r.is_err() {
+            self.file = None;
+        }
+        r
+    }
+
     /// Finish the file and stop the live view; the number of messages
     /// written to the file (0 without one).
     pub fn finish(self) -> Result<u64, McapError> {
@@ -156,8 +211,9 @@ impl TopicSink {
 }
 
 /// Write a scenario's outcome to `path`: the trace as channel `trace` (one
-/// JSON object per row, logged at the row's time `t`), the summary, the
-/// config and the git revision as metadata.
+/// JSON object per row, logged at the row's time `t`), the 3-D view
+/// (`/tf`, `/scene`, for a UAV or WMR scenario), the summary, the
+/// figures, the config and the git revision as metadata.
 pub fn write_outcome(
     path: &Path,
     scenario: &str,
@@ -167,15 +223,21 @@ pub fn write_outcome(
 ) -> Result<u64, McapError> {
     let trace = &outcome.trace;
     let mut file = McapFile::create(path)?;
-    let ch = file.add_json_channel("trace", "teleop.TraceRow", &trace_schema(trace))?;
+    let ch = file.add_json_channel(TRACE_TOPIC, "teleop.TraceRow", &trace_schema(trace))?;
     write_provenance(&mut file, config_toml)?;
-    file.metadata(
-        "scenario",
-        BTreeMap::from([
-            ("name".to_owned(), scenario.to_owned()),
-            ("seed".to_owned(), seed.to_string()),
-        ]),
-    )?;
+    for (name, m) in plot_metadata(scenario, Some(seed), trace, &outcome.figures) {
+        file.metadata(name, m)?;
+    }
+    let names: Vec<&str> = trace.columns().iter().map(|c| c.name.as_str()).collect();
+    let mut view = match View::for_scenario(config_toml, &names) {
+        Some(v) => Some((
+            v,
+            file.add_json_channel(TF_TOPIC, FRAME_TRANSFORMS, &frame_transforms_schema())?,
+            file.add_json_channel(SCENE_TOPIC, SCENE_UPDATE, &scene_update_schema())?,
+        )),
+        None => None,
+    };
+    let (mut n_tf, mut n_scene) = (0u32, 0u32);
     file.metadata(
         "summary",
         BTreeMap::from([("json".to_owned(), outcome.summary.to_json())]),
@@ -190,6 +252,21 @@ pub fn write_outcome(
         buf.clear();
         let _ = serde_json::to_writer(&mut buf, &row);
         file.write(ch, i as u32, t_ns, &buf)?;
+        if let Some((v, tf, sc)) = view.as_mut()
+            && let Some(Frame { tf: a, scene }) =
+                v.trace_row(t_ns, |n| row.get(n).and_then(|x| x.as_f64()))
+        {
+            buf.clear();
+            let _ = serde_json::to_writer(&mut buf, &a);
+            file.write(*tf, n_tf, t_ns, &buf)?;
+            n_tf += 1;
+            if let Some(b) = scene {
+                buf.clear();
+                let _ = serde_json::to_writer(&mut buf, &b);
+                file.write(*sc, n_scene, t_ns, &buf)?;
+                n_scene += 1;
+            }
+        }
     }
     file.finish()
 }

@@ -23,6 +23,7 @@ use teleop_topics::open_node;
 use crate::config::{RunConfig, ThreadSpec};
 use crate::executor::{Clock, MonotonicClock, RtSettings};
 use crate::live::{LiveError, LiveServer};
+use crate::record::progress::RunProgress;
 use crate::record::sink::TopicSink;
 use crate::supervisor::{self, Heartbeat, SupervisorReport};
 use recorder::Recording;
@@ -256,6 +257,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         ),
         _ => None,
     };
+    let recorded = sink.as_ref().and_then(TopicSink::messages_counter);
     let stop = signals::stop_flag();
     let clock = MonotonicClock::new();
     // Time for every thread to set itself up before the common first
@@ -351,9 +353,12 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     }
     // Wait for the end (or a signal); stop the supervisor just before the
     // loops end so their last cycle is not taken for a stall.
+    let mut progress = RunProgress::new(opts.duration, recorded);
     while !stop.load(Ordering::Relaxed) && clock.now() + 50_000_000 < end_ns {
         std::thread::sleep(Duration::from_millis(20));
+        progress.tick(clock.now().saturating_sub(start_ns) as f64 * 1e-9);
     }
+    progress.finish();
     let interrupted = stop.load(Ordering::Relaxed);
     sup_stop.store(true, Ordering::Relaxed);
     let mut loops = Vec::new();

@@ -21,6 +21,7 @@ use teleop_topics::{
 
 use crate::loops::{secs, v3};
 use crate::record::json::JsonMessage;
+use crate::record::run_trace::RunTrace;
 use crate::record::sink::TopicSink;
 
 /// Master states and device states kept to pair them for the storage
@@ -88,6 +89,16 @@ pub fn record(
     let e0 = HapticMaster::new(cfg.master, Vector3::zeros())
         .map_err(|e| format!("recorder: master: {e}"))?
         .energy();
+    // The trace, the 3-D view and what `teleop plot` reads, in the sink.
+    let mut sink = sink;
+    let (run_trace, begin_error) = match sink
+        .as_mut()
+        .map(|s| RunTrace::begin(s, super::report::NAME, cfg))
+    {
+        Some(Ok(t)) => (Some(t), None),
+        Some(Err(e)) => (None, Some(format!("recorder: {e}"))),
+        None => (None, None),
+    };
     let mut r = Recorder {
         cfg,
         e0,
@@ -107,7 +118,8 @@ pub fn record(
         diag: BTreeMap::new(),
         rows: 0,
         sink,
-        mcap_error: None,
+        run_trace,
+        mcap_error: begin_error,
     };
     loop {
         let stopping = stop.load(Ordering::Relaxed);
@@ -154,6 +166,7 @@ struct Recorder<'a> {
     diag: BTreeMap<String, LoopDiag>,
     rows: u64,
     sink: Option<TopicSink>,
+    run_trace: Option<RunTrace>,
     mcap_error: Option<String>,
 }
 
@@ -171,6 +184,18 @@ impl Recorder<'_> {
     fn log<T: JsonMessage>(&mut self, sample: &T) {
         if let Some(s) = &mut self.sink
             && let Err(e) = s.write(sample)
+        {
+            let msg = format!("recorder: {e}");
+            eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
+            self.mcap_error = Some(msg);
+        }
+    }
+
+    /// The trace row and the 3-D view to the sink (see [`RunTrace`]);
+    /// an error is handled as in [`Recorder::log`].
+    fn log_row(&mut self, t_ns: u64, row: &[f64], u: &UavTruth, v: &VpState) {
+        if let (Some(s), Some(t)) = (&mut self.sink, &mut self.run_trace)
+            && let Err(e) = t.write_row(s, t_ns, row, u, v)
         {
             let msg = format!("recorder: {e}");
             eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
@@ -297,6 +322,7 @@ impl Recorder<'_> {
             modulated: m.modulated,
             ..Default::default()
         };
+        self.log_row(v.header.t_ns, &row, &u, v);
     }
 
     fn finish(
