@@ -75,6 +75,7 @@ fn measure(seconds: f64) -> Result<String, String> {
         duration: seconds,
         mcap: None,
         live: None,
+        start_at: None,
     };
     let result = run::run(&opts).map_err(|e| e.to_string());
     done.store(true, Ordering::Relaxed);

@@ -4,7 +4,8 @@
 //! `teleop run` wires them, are ticked for 1500 cycles after a warm-up
 //! under a counting global allocator wrapped around the runtime's
 //! [`PoolAllocator`]. The cycles include link receptions (PSPM), mocap
-//! frames, commands and state publications.
+//! frames, commands and state publications (the link relay, a normal
+//! thread in a run, is pumped between the cycles, outside the counts).
 //!
 //! Their own code allocates nothing; iceoryx2 0.10 allocates one 48-byte
 //! `Arc` per loaned sample, which the armed pool serves (counted apart:
@@ -17,7 +18,7 @@ use std::sync::Arc;
 
 use teleop_runtime::config::RunConfig;
 use teleop_runtime::executor::pool::{self, PoolAllocator};
-use teleop_runtime::run::roles;
+use teleop_runtime::run::{Role, link, roles};
 use teleop_topics::open_node;
 
 struct Counting;
@@ -59,6 +60,9 @@ fn every_loop_body_runs_without_allocating() {
     let mut master = roles::master(cfg.clone())(&node, t0).unwrap();
     let mut vp = roles::virtual_point(cfg.clone())(&node, t0).unwrap();
     let mut flight = roles::flight(cfg.clone())(&node, t0).unwrap();
+    // The link relay is not a real-time loop (it runs on its own thread on
+    // the normal scheduler); it is pumped here, outside the counts.
+    let mut relay = link::RelaySet::new(&node, &cfg, Role::All).unwrap();
     pool::arm(4096).unwrap();
     let (mut in_plant, mut in_master, mut in_vp, mut in_flight) = (0, 0, 0, 0);
     let mut pool_counted = pool::PoolStats::default();
@@ -66,6 +70,7 @@ fn every_loop_body_runs_without_allocating() {
     for k in 1..=cycles {
         let t = t0 + k as f64 * 1e-3;
         let counted = k > cycles / 2;
+        relay.pump(t);
         let before = pool::stats();
         let a = count();
         plant.tick(t, 1);

@@ -17,6 +17,7 @@
 
 mod diag;
 mod error;
+mod frame;
 mod haptic;
 mod header;
 mod link;
@@ -31,6 +32,7 @@ mod wake;
 
 pub use diag::{LoopDiag, LoopName};
 pub use error::{OpenError, ReceiveError, SendError};
+pub use frame::{FRAME_CAPACITY, WireFrame};
 pub use haptic::{HapticForce, HapticState};
 pub use header::{Header, Stamped};
 pub use link::{DownSample, UpSample, flags};

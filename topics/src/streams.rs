@@ -9,6 +9,7 @@
 //! starts from fresh data.
 
 use crate::diag::LoopDiag;
+use crate::frame::WireFrame;
 use crate::haptic::{HapticForce, HapticState};
 use crate::link::{DownSample, UpSample};
 use crate::master::MasterState;
@@ -58,6 +59,12 @@ pub const MASTER_STATE: Topic<MasterState> = Topic::new("master/state", STATE);
 pub const MASTER_TO_SLAVE: Topic<UpSample> = Topic::new("master/to_slave", PACKETS);
 /// `slave/to_master`: the slave's packets as sent, before the network.
 pub const SLAVE_TO_MASTER: Topic<DownSample> = Topic::new("slave/to_master", PACKETS);
+/// `master/from_slave`: the feedback packets the network delivered to the
+/// master (the link relay publishes them, undecoded, at their arrival).
+pub const MASTER_FROM_SLAVE: Topic<WireFrame> = Topic::new("master/from_slave", PACKETS);
+/// `slave/from_master`: the `q(k)` packets the network delivered to the
+/// slave.
+pub const SLAVE_FROM_MASTER: Topic<WireFrame> = Topic::new("slave/from_master", PACKETS);
 /// `uav/mocap`: motion capture → flight stack, 100 Hz, read at 50 Hz, so
 /// the buffer holds several frames and every one reaches the estimator.
 pub const UAV_MOCAP: Topic<MocapSample> = Topic::new(

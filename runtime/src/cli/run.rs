@@ -33,6 +33,23 @@ pub struct RunArgs {
     /// The iceoryx2 namespace (overrides `rt.namespace`).
     #[arg(long)]
     namespace: Option<String>,
+    /// How the link's packets travel (overrides `transport.kind`):
+    /// `emulated` on this host, or `zenoh` to the other host.
+    #[arg(long, value_enum)]
+    link: Option<teleop_runtime::config::TransportKind>,
+    /// Start the loops at this wall-clock time (Unix seconds, e.g.
+    /// `$(date +%s.%N)` + 5) so separate processes share the scenario's
+    /// time origin; default: 0.3 s from now.
+    #[arg(long)]
+    start_at: Option<f64>,
+    /// Zenoh endpoint to connect to, e.g. `tls/192.0.2.10:7447`
+    /// (repeatable; overrides `transport.zenoh.connect`).
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Zenoh endpoint to listen on, e.g. `tls/0.0.0.0:7447` (repeatable;
+    /// overrides `transport.zenoh.listen`).
+    #[arg(long)]
+    listen: Vec<String>,
     /// Also record every sample the recorder sees to this MCAP file
     /// (opens in Foxglove).
     #[arg(long)]
@@ -114,6 +131,22 @@ pub fn run(args: RunArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     }
+    if args.link.is_some() || !args.connect.is_empty() || !args.listen.is_empty() {
+        let t = &mut cfg.rt.transport;
+        if let Some(k) = args.link {
+            t.kind = k;
+        }
+        if !args.connect.is_empty() {
+            t.zenoh.connect = args.connect.clone();
+        }
+        if !args.listen.is_empty() {
+            t.zenoh.listen = args.listen.clone();
+        }
+        if let Err(e) = cfg.validate() {
+            eprintln!("teleop run: --link/--connect/--listen: {e}");
+            return ExitCode::from(2);
+        }
+    }
     let duration = args.duration.unwrap_or(cfg.scenario.run.duration);
     let cfg = Arc::new(cfg);
     eprintln!(
@@ -127,6 +160,7 @@ pub fn run(args: RunArgs) -> ExitCode {
         duration,
         mcap: args.mcap.clone(),
         live: live_addr(args.live, args.live_addr),
+        start_at: args.start_at,
     };
     let result = match run::run(&opts) {
         Ok(r) => r,

@@ -6,18 +6,22 @@
 //! A user's file is merged over the documented defaults; every unknown or
 //! invalid key is an error that names its full path.
 
+mod transport;
+
 use serde::Deserialize;
 use teleop_drivers::select::{HapticBackend, MocapBackend, UavBackend};
 use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::{invalid, merge};
 use teleop_sim::scenario::uav::teleop::{self, Config as Scenario};
 
+pub use transport::{TransportKind, TransportSection, ZenohSection};
+
 /// The documented real-time defaults.
 pub const RT_DEFAULT: &str = include_str!("rt.toml");
 
 /// The top-level keys the real-time part owns; every other key belongs to
 /// the scenario.
-const RT_KEYS: [&str; 3] = ["rt", "threads", "backends"];
+const RT_KEYS: [&str; 4] = ["rt", "threads", "backends", "transport"];
 
 /// A configuration error: the key's path and the reason.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -108,6 +112,8 @@ pub struct RtPart {
     pub threads: Threads,
     /// The devices' drivers.
     pub backends: Backends,
+    /// How the link's packets travel.
+    pub transport: TransportSection,
 }
 
 /// A whole run's configuration.
@@ -245,6 +251,7 @@ impl RunConfig {
         v("backstepping", s.backstepping.validate())?;
         v("link.master_to_slave", s.link.master_to_slave.validate())?;
         v("link.slave_to_master", s.link.slave_to_master.validate())?;
+        self.rt.transport.validate()?;
         Ok(())
     }
 }
@@ -280,6 +287,23 @@ mod tests {
             (
                 "[link.master_to_slave]\nsend_period = -1.0\n",
                 "link.master_to_slave",
+            ),
+            ("[transport]\nkind = \"udp\"\n", "transport.kind"),
+            (
+                "[transport.zenoh]\nconnect = [\"tcp/127.0.0.1:7447\"]\n",
+                "transport.zenoh.connect",
+            ),
+            (
+                "[transport.zenoh]\nlisten = [\"tls/127.0.0.1\"]\n",
+                "transport.zenoh.listen",
+            ),
+            (
+                "[transport.zenoh]\nrobot = \"a/b\"\n",
+                "transport.zenoh.robot",
+            ),
+            (
+                "[transport]\nrelay_period_us = 0\n",
+                "transport.relay_period_us",
             ),
         ];
         for (toml, key) in cases {

@@ -1,12 +1,102 @@
-//! The network link between master and slave, as the loops see it: a
-//! sender that hands a packet to the network and a receiver that returns
-//! the packets the network has delivered by now.
+//! The network link between master and slave.
 //!
-//! Until the Internet transport exists (issue 6), the one implementation
-//! is the [`emulated`] link: packets travel zero-copy through iceoryx2 and
-//! the receiving side runs the simulator's channel model (delay, loss,
-//! duplication, reordering) on the wall clock.
+//! A loop never touches the network. It publishes its packets on
+//! iceoryx2 (`master/to_slave`, `slave/to_master`: a lock-free hand-off)
+//! and reads what the network delivered from `master/from_slave` /
+//! `slave/from_master` ([`LinkReceiver`], which decodes each frame with
+//! [`teleop_link::wire`] and counts every refusal by reason). Between the
+//! two sits a non-real-time **relay** thread ([`relay`]) that encodes the
+//! sent packets into the versioned wire format, hands them to a
+//! [`Transport`], and publishes the frames the transport delivers.
+//!
+//! One interface, three transports:
+//! - [`ChannelTransport`] on the simulator's clock: the lockstep channel
+//!   model (`teleop_sim::channel::Channel`), packet by packet;
+//! - the same [`ChannelTransport`] on `CLOCK_MONOTONIC` in the relay: the
+//!   **emulator**, which reproduces the thesis's delays and losses on one
+//!   host, with the same packet fates as the simulator for one seed;
+//! - `ZenohTransport` (cargo feature `zenoh`): a real network between
+//!   hosts, best-effort, drop on congestion, express, mutual TLS.
 
-pub mod emulated;
+pub mod channel;
+pub mod packets;
+pub mod receive;
+pub mod relay;
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
 
-pub use emulated::{EmulatedReceiver, LinkStats};
+pub use channel::ChannelTransport;
+pub use packets::Outbound;
+pub use receive::{DelayStats, LinkReceiver, ReceiverCounts};
+pub use relay::{Relay, RelayStats};
+use teleop_topics::WireFrame;
+
+/// Why a transport did not take a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SendError {
+    /// The frame is longer than a [`WireFrame`] holds.
+    TooLong,
+    /// The transport refused it (closed session, no route).
+    Refused,
+}
+
+impl core::fmt::Display for SendError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::TooLong => write!(f, "frame too long for the link"),
+            Self::Refused => write!(f, "the transport refused the frame"),
+        }
+    }
+}
+
+impl std::error::Error for SendError {}
+
+/// What a transport counted (beyond what the relay counts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TransportStats {
+    /// Dropped by the network: the channel model's losses, or frames a
+    /// congested Zenoh session dropped before delivery.
+    pub lost: u64,
+    /// Extra copies the network made (the channel model's duplication).
+    pub duplicated: u64,
+    /// Frames received that were longer than a [`WireFrame`] holds
+    /// (refused before the loop sees them).
+    pub oversize: u64,
+}
+
+/// One end of the link as the relay sees it: frames go out, frames come
+/// in. `send` and `receive` never block.
+pub trait Transport {
+    /// Hand `bytes` (one encoded packet, sent at `t_sent` seconds of the
+    /// sender's clock) to the network.
+    fn send(&mut self, t_sent: f64, bytes: &[u8]) -> Result<(), SendError>;
+    /// The next frame the network has delivered by `t` (seconds of this
+    /// side's clock), earliest first.
+    fn receive(&mut self, t: f64) -> Option<WireFrame>;
+    /// The transport's own counts.
+    fn stats(&self) -> TransportStats;
+}
+
+impl<T: Transport + ?Sized> Transport for &mut T {
+    fn send(&mut self, t_sent: f64, bytes: &[u8]) -> Result<(), SendError> {
+        (**self).send(t_sent, bytes)
+    }
+    fn receive(&mut self, t: f64) -> Option<WireFrame> {
+        (**self).receive(t)
+    }
+    fn stats(&self) -> TransportStats {
+        (**self).stats()
+    }
+}
+
+impl<T: Transport + ?Sized> Transport for Box<T> {
+    fn send(&mut self, t_sent: f64, bytes: &[u8]) -> Result<(), SendError> {
+        (**self).send(t_sent, bytes)
+    }
+    fn receive(&mut self, t: f64) -> Option<WireFrame> {
+        (**self).receive(t)
+    }
+    fn stats(&self) -> TransportStats {
+        (**self).stats()
+    }
+}

@@ -10,10 +10,10 @@ use teleop_control::watchdog::{LinkWatchdog, WatchdogParams};
 use teleop_drivers::traits::HapticDevice;
 use teleop_sim::channel::SendTimer;
 use teleop_sim::scenario::uav::teleop::link_state_code;
-use teleop_topics::{DownSample, MasterState, Publisher, UpSample, all_finite, flags};
+use teleop_topics::{MasterState, Publisher, UpSample, all_finite, flags};
 
 use super::{arr, nanos, v3};
-use crate::link::EmulatedReceiver;
+use crate::link::{LinkReceiver, ReceiverCounts};
 
 /// What the master counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -22,13 +22,14 @@ pub struct MasterCounts {
     pub bad_readings: u64,
     /// Force writes the device refused.
     pub write_errors: u64,
-    /// Feedback packets delivered by the link.
+    /// Feedback packets delivered by the link and decoded (the frames
+    /// the decoder refused are in [`ReceiverCounts`]).
     pub received: u64,
     /// Accepted by PSPM's sequence gate.
     pub accepted: u64,
     /// Of those, modulated by PSPM.
     pub modulated: u64,
-    /// Refused (stale, duplicate, non-finite).
+    /// Refused by PSPM's gate (stale, duplicate).
     pub rejected: u64,
     /// `q(k)` packets sent.
     pub sent: u64,
@@ -40,7 +41,7 @@ pub struct MasterLoop<D: HapticDevice> {
     law: HapticMaster,
     watchdog: LinkWatchdog,
     timer: SendTimer,
-    down: EmulatedReceiver<DownSample>,
+    down: LinkReceiver,
     up_out: Publisher<UpSample>,
     state_out: Publisher<MasterState>,
     force_limit: f64,
@@ -59,7 +60,7 @@ impl<D: HapticDevice> MasterLoop<D> {
         watchdog: WatchdogParams,
         send_period: f64,
         device: D,
-        down: EmulatedReceiver<DownSample>,
+        down: LinkReceiver,
         up_out: Publisher<UpSample>,
         state_out: Publisher<MasterState>,
         t0: f64,
@@ -128,13 +129,9 @@ impl<D: HapticDevice> MasterLoop<D> {
     }
 
     fn receive(&mut self, t: f64, q: &Vector3<f64>) {
-        while let Some(p) = self.down.receive(t) {
+        while let Some(p) = self.down.receive() {
             self.counts.received += 1;
-            if !all_finite(&p.y) {
-                self.counts.rejected += 1;
-                continue;
-            }
-            match self.law.receive(p.header.seq, &v3(&p.y), q) {
+            match self.law.receive(p.seq, &v3(&p.sample), q) {
                 Ok(a) => {
                     self.counts.accepted += 1;
                     self.counts.modulated += u64::from(a.modulated);
@@ -183,9 +180,9 @@ impl<D: HapticDevice> MasterLoop<D> {
         self.counts
     }
 
-    /// The feedback link's counts.
-    pub fn link(&self) -> crate::link::LinkStats {
-        self.down.stats()
+    /// The feedback link's counts (frames, decoder refusals by reason).
+    pub fn link(&self) -> ReceiverCounts {
+        self.down.counts()
     }
 }
 

@@ -94,6 +94,7 @@ pub struct PlantLoop {
     prev_v: Vector3<f64>,
     accel: f64,
     disturbance: Vector3<f64>,
+    reengage: Option<(f64, f64)>,
     force_in: Subscriber<HapticForce>,
     cmd_in: Subscriber<UavCommandSample>,
     haptic_out: Publisher<HapticState>,
@@ -141,6 +142,9 @@ impl PlantLoop {
             prev_v: Vector3::zeros(),
             accel: 0.0,
             disturbance: Vector3::zeros(),
+            reengage: cfg
+                .link_cut
+                .map(|c| (c.reengage_at, c.reengage_at + c.reengage_for)),
             force_in: node.subscriber(&streams::HAPTIC_FORCE)?,
             cmd_in: node.subscriber(&streams::UAV_CMD)?,
             haptic_out: node.publisher(&streams::HAPTIC_STATE)?,
@@ -239,6 +243,10 @@ impl PlantLoop {
     fn publish(&mut self, t: f64) {
         let t_ns = nanos(t);
         let q = self.phantom.encoder_position();
+        let rel = t - self.t0;
+        // The scripted operator presses the device's first button to
+        // re-engage after a link cut (`[link_cut]`), as in the simulator.
+        let buttons = u32::from(self.reengage.is_some_and(|(a, b)| (a..b).contains(&rel)));
         let _ = self.haptic_out.publish(
             t_ns,
             HapticState {
@@ -249,10 +257,10 @@ impl PlantLoop {
                 min_port_energy: self.min_port_energy,
                 device_energy: self.phantom.kinetic_energy() + self.phantom.stop_energy(),
                 applied_force_seq: self.force_seq,
+                buttons,
                 ..Default::default()
             },
         );
-        let rel = t - self.t0;
         if let Some(f) = self.mocap.latest(rel)
             && self.last_frame != Some(f.frame)
         {

@@ -12,12 +12,11 @@ use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
 use teleop_sim::channel::SendTimer;
 use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{
-    DownSample, Publisher, Subscriber, UavEstimateSample, UpSample, VpState, Wake, all_finite,
-    flags,
+    DownSample, Publisher, Subscriber, UavEstimateSample, VpState, Wake, all_finite,
 };
 
 use super::{arr, due_sends, nanos, secs, v3};
-use crate::link::EmulatedReceiver;
+use crate::link::{LinkReceiver, ReceiverCounts};
 
 /// An estimate older than this is no estimate: the virtual point stops
 /// (the slave's safe state) until a fresh one arrives \[s\].
@@ -41,7 +40,7 @@ pub struct VpCounts {
 /// The wiring of a [`VpLoop`].
 pub struct VpPorts {
     /// `q(k)` from the master, through the link.
-    pub up: EmulatedReceiver<UpSample>,
+    pub up: LinkReceiver,
     /// The flight loop's estimate.
     pub estimate_in: Subscriber<UavEstimateSample>,
     /// `y(k)` to the master.
@@ -125,13 +124,14 @@ impl VpLoop {
     /// One tick at `t` (seconds of `CLOCK_MONOTONIC`).
     pub fn tick(&mut self, t: f64) {
         self.read_estimate(t);
-        while let Some(p) = self.ports.up.receive(t) {
+        while let Some(p) = self.ports.up.receive() {
             self.counts.received += 1;
-            if all_finite(&p.q) && self.gate.accept(p.header.seq).is_ok() {
+            // The decoder has checked the sample is finite.
+            if self.gate.accept(p.seq).is_ok() {
                 self.counts.accepted += 1;
-                self.q_k = v3(&p.q);
+                self.q_k = v3(&p.sample);
                 self.q_origin_t_ns = p.origin_t_ns;
-                self.watchdog.packet(t, p.flags & flags::REENGAGE != 0);
+                self.watchdog.packet(t, p.reengage());
             } else {
                 self.counts.rejected += 1;
             }
@@ -256,7 +256,7 @@ impl VpLoop {
     }
 
     /// The `q(k)` link's counts.
-    pub fn link(&self) -> crate::link::LinkStats {
-        self.ports.up.stats()
+    pub fn link(&self) -> ReceiverCounts {
+        self.ports.up.counts()
     }
 }

@@ -4,6 +4,7 @@
 //! run's namespace; then the same report as `teleop sim` plus the
 //! per-loop deadline table.
 
+pub mod link;
 pub mod recorder;
 pub mod report;
 pub mod roles;
@@ -77,6 +78,11 @@ pub struct RunOptions {
     /// Also serve every drained sample live (Foxglove WebSocket) on this
     /// address (the process must run the recorder).
     pub live: Option<SocketAddr>,
+    /// Start the loops at this `CLOCK_REALTIME` instant (Unix seconds)
+    /// instead of 0.3 s from now: processes of one run (several roles,
+    /// several hosts with synchronised clocks) then share the time origin
+    /// of the scenario's script (operator, `[link_cut]`).
+    pub start_at: Option<f64>,
 }
 
 /// A run that could not start or ended in error.
@@ -94,6 +100,8 @@ pub enum RunError {
     NoFirstCycle(String),
     /// The live view could not start (names the address).
     Live(LiveError),
+    /// The link relay could not start (names why).
+    Link(String),
 }
 
 impl core::fmt::Display for RunError {
@@ -104,6 +112,7 @@ impl core::fmt::Display for RunError {
             Self::Panicked(n) => write!(f, "loop `{n}` panicked"),
             Self::Recorder(e) => write!(f, "{e}"),
             Self::NoFirstCycle(n) => write!(f, "loop `{n}` ran no cycle within 5 s of the start"),
+            Self::Link(e) => write!(f, "{e}"),
             Self::Live(e) => write!(f, "{e}"),
         }
     }
@@ -139,6 +148,8 @@ pub struct RunResult {
     pub flight: Option<FlightSummary>,
     /// The recording, if this process recorded.
     pub recording: Option<Recording>,
+    /// The link relays' counts, if this process relayed.
+    pub link: Option<link::LinkSummary>,
     /// The supervisor's report.
     pub supervisor: Option<SupervisorReport>,
     /// Dead nodes cleaned when the loops' nodes were created.
@@ -259,11 +270,36 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     };
     let recorded = sink.as_ref().and_then(TopicSink::messages_counter);
     let stop = signals::stop_flag();
+    // The link first: a Zenoh session that cannot open stops the run
+    // before any loop starts.
+    let link_stop = Arc::new(AtomicBool::new(false));
+    let relay = link::needs_relay(opts.role)
+        .then(|| link::spawn(cfg.clone(), opts.role, link_stop.clone()))
+        .transpose()
+        .map_err(RunError::Link)?;
     let clock = MonotonicClock::new();
     // Time for every thread to set itself up before the common first
     // deadline.
-    let start_ns = clock.now() + 300_000_000;
+    let start_ns = match opts.start_at {
+        None => clock.now() + 300_000_000,
+        Some(at) => {
+            let real = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            let ahead = at - real;
+            if ahead.is_nan() || ahead < 0.1 {
+                return Err(RunError::Link(format!(
+                    "--start-at {at:.3}: that is {:.3} s from now; the loops need at least 0.1 s to set up",
+                    ahead
+                )));
+            }
+            clock.now() + (ahead * 1e9) as u64
+        }
+    };
     let end_ns = start_ns + (opts.duration * 1e9) as u64;
+    if let Some(r) = &relay {
+        r.start(start_ns);
+    }
     let mut sp = Spawner {
         cfg: cfg.clone(),
         stop: stop.clone(),
@@ -329,7 +365,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         .then(|| {
             spawn_recorder(
                 cfg.clone(),
-                (role == Role::All).then_some(start_ns),
+                (role == Role::All || opts.start_at.is_some()).then_some(start_ns),
                 &recorder_stop,
                 sink,
             )
@@ -371,6 +407,8 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     // Let the last samples reach the recorder, then stop it.
     std::thread::sleep(Duration::from_millis(50));
     recorder_stop.store(true, Ordering::Relaxed);
+    link_stop.store(true, Ordering::Relaxed);
+    let link = relay.and_then(link::LinkThread::join);
     let recording = match recorder {
         Some(h) => Some(
             h.join()
@@ -389,6 +427,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         vp,
         flight,
         recording,
+        link,
         supervisor,
         cleaned_dead_nodes: cleaned,
         interrupted,

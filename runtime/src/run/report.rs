@@ -30,9 +30,15 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
         tally.master_saturations = m.saturations;
     }
     if let (Some(m), Some(v)) = (&r.master, &r.vp) {
+        let lost = |name: &str| {
+            r.link
+                .as_ref()
+                .and_then(|l| l.relay(name))
+                .map_or(0, |s| s.transport.lost)
+        };
         tally.master_to_slave = PacketCounts {
             sent: m.counts.sent,
-            lost: v.link.lost,
+            lost: lost("master_to_slave"),
             received: v.counts.received,
             accepted: v.counts.accepted,
             rejected: v.counts.rejected,
@@ -40,7 +46,7 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
         };
         tally.slave_to_master = PacketCounts {
             sent: v.counts.sent,
-            lost: m.link.lost,
+            lost: lost("slave_to_master"),
             received: m.counts.received,
             accepted: m.counts.accepted,
             rejected: m.counts.rejected,
@@ -79,10 +85,26 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
     if let Some(m) = &r.master {
         s.figure("master_bad_readings", m.counts.bad_readings as f64);
         s.figure("link_overrun_slave_to_master", m.link.overrun as f64);
+        s.figure(
+            "link_refused_frames_slave_to_master",
+            m.link.rejected.total() as f64,
+        );
+        let d = &m.link.delay;
+        s.figure("link_delay_min_s_slave_to_master", d.min);
+        s.figure("link_delay_mean_s_slave_to_master", d.mean());
+        s.figure("link_delay_max_s_slave_to_master", d.max);
     }
     if let Some(v) = &r.vp {
         s.figure("vp_bad_inputs", v.counts.bad_inputs as f64);
         s.figure("link_overrun_master_to_slave", v.link.overrun as f64);
+        s.figure(
+            "link_refused_frames_master_to_slave",
+            v.link.rejected.total() as f64,
+        );
+        let d = &v.link.delay;
+        s.figure("link_delay_min_s_master_to_slave", d.min);
+        s.figure("link_delay_mean_s_master_to_slave", d.mean());
+        s.figure("link_delay_max_s_master_to_slave", d.max);
     }
     if let Some(f) = &r.flight {
         s.figure("flight_blind_ticks", f.counts.blind_ticks as f64);
@@ -329,8 +351,8 @@ fn loops_json(r: &RunResult) -> String {
             serde_json::json!({
                 "bad_readings": c.bad_readings, "write_errors": c.write_errors,
                 "received": c.received, "accepted": c.accepted, "modulated": c.modulated,
-                "rejected": c.rejected, "sent": c.sent, "link_lost": m.link.lost,
-                "link_overrun": m.link.overrun, "energy_J": m.energy,
+                "rejected": c.rejected, "sent": c.sent, "frames": receiver(&m.link),
+                "energy_J": m.energy,
             }),
         );
     }
@@ -341,7 +363,7 @@ fn loops_json(r: &RunResult) -> String {
             serde_json::json!({
                 "received": c.received, "accepted": c.accepted, "rejected": c.rejected,
                 "bad_inputs": c.bad_inputs, "sent": c.sent, "watchdog_trips": v.trips,
-                "link_lost": v.link.lost, "link_overrun": v.link.overrun,
+                "frames": receiver(&v.link),
             }),
         );
     }
@@ -356,6 +378,33 @@ fn loops_json(r: &RunResult) -> String {
             }),
         );
     }
+    if let Some(l) = &r.link {
+        let relays: serde_json::Map<String, serde_json::Value> = l
+            .relays
+            .iter()
+            .map(|(n, s)| {
+                (
+                    (*n).to_owned(),
+                    serde_json::json!({
+                        "taken": s.taken, "encode_refused": s.encode_refused, "sent": s.sent,
+                        "send_failed": s.send_failed, "source_overrun": s.source_overrun,
+                        "received": s.received, "cut": s.cut, "delivered": s.delivered,
+                        "publish_failed": s.publish_failed, "lost": s.transport.lost,
+                        "duplicated": s.transport.duplicated, "oversize": s.transport.oversize,
+                        "longest_gap_s": s.longest_gap,
+                    }),
+                )
+            })
+            .collect();
+        counts.insert(
+            "link".into(),
+            serde_json::json!({
+                "transport": l.kind.map(|k| k.name()),
+                "silences": l.silences,
+                "relays": relays,
+            }),
+        );
+    }
     serde_json::to_string_pretty(&serde_json::json!({
         "counts": counts,
         "role": r.role.name(),
@@ -365,4 +414,21 @@ fn loops_json(r: &RunResult) -> String {
         "loops": loops,
     }))
     .unwrap_or_default()
+}
+
+/// A loop's received frames as JSON: decoded, refused by reason, overrun.
+fn receiver(c: &crate::link::ReceiverCounts) -> serde_json::Value {
+    let refused: serde_json::Map<String, serde_json::Value> = c
+        .rejected
+        .iter()
+        .filter(|(_, n)| *n > 0)
+        .map(|(k, n)| (k.to_owned(), n.into()))
+        .collect();
+    serde_json::json!({
+        "frames": c.frames, "decoded": c.decoded, "refused": refused,
+        "overrun": c.overrun, "errors": c.errors,
+        "one_way_delay_s": {
+            "n": c.delay.n, "min": c.delay.min, "mean": c.delay.mean(), "max": c.delay.max,
+        },
+    })
 }

@@ -5,14 +5,14 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 use teleop_drivers::lifecycle::Lifecycle;
-use teleop_sim::channel::Direction;
+use teleop_link::wire::{Direction, SampleKind};
 use teleop_topics::{Node, streams};
 
 use super::thread::RtLoop;
 use crate::config::RunConfig;
-use crate::link::{EmulatedReceiver, LinkStats};
+use crate::link::{LinkReceiver, ReceiverCounts};
 use crate::loops::flight::{FlightCounts, FlightLoop};
-use crate::loops::master::{MasterCounts, MasterLoop};
+use crate::loops::master::{MasterCounts, MasterLoop, MasterOutputs};
 use crate::loops::plant::{PlantCounts, PlantLoop};
 use crate::loops::virtual_point::{VpCounts, VpLoop, VpPorts, VpSettings};
 
@@ -47,8 +47,8 @@ pub fn plant(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<PlantLoop
 pub struct MasterSummary {
     /// Its counts.
     pub counts: MasterCounts,
-    /// The feedback link's counts.
-    pub link: LinkStats,
+    /// The feedback frames' counts (decoded, refused by reason).
+    pub link: ReceiverCounts,
     /// PSPM receptions accepted.
     pub pspm_accepted: u64,
     /// PSPM receptions modulated.
@@ -94,23 +94,29 @@ pub fn master(
             .map_err(e("backends.haptic"))?;
         device.configure().map_err(e("haptic device"))?;
         device.activate().map_err(e("haptic device"))?;
-        let down = EmulatedReceiver::new(
-            node.subscriber(&streams::SLAVE_TO_MASTER)
+        let down = LinkReceiver::new(
+            node.subscriber(&streams::MASTER_FROM_SLAVE)
                 .map_err(e("master"))?,
-            s.link.slave_to_master.clone(),
-            Direction::SlaveToMaster.rng(cfg.rt.rt.seed),
-        )
-        .map_err(e(Direction::SlaveToMaster.key()))?;
+            Direction::Down,
+            SampleKind::Feedback,
+        );
         MasterLoop::new(
             s.master,
             s.watchdog,
             s.link.master_to_slave.send_period,
             device,
             down,
-            node.publisher(&streams::MASTER_TO_SLAVE)
-                .map_err(e("master"))?,
-            node.publisher(&streams::MASTER_STATE)
-                .map_err(e("master"))?,
+            MasterOutputs {
+                up: node
+                    .publisher(&streams::MASTER_TO_SLAVE)
+                    .map_err(e("master"))?,
+                state: node
+                    .publisher(&streams::MASTER_STATE)
+                    .map_err(e("master"))?,
+                inputs: node
+                    .publisher(&streams::MASTER_INPUTS)
+                    .map_err(e("master"))?,
+            },
             t0,
         )
         .map_err(e("master"))
@@ -122,8 +128,8 @@ pub fn master(
 pub struct VpSummary {
     /// Its counts.
     pub counts: VpCounts,
-    /// The `q(k)` link's counts.
-    pub link: LinkStats,
+    /// The `q(k)` frames' counts (decoded, refused by reason).
+    pub link: ReceiverCounts,
     /// Watchdog trips.
     pub trips: u64,
 }
@@ -148,13 +154,12 @@ pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<V
     move |node, t0| {
         let s = &cfg.scenario;
         let ports = VpPorts {
-            up: EmulatedReceiver::new(
-                node.subscriber(&streams::MASTER_TO_SLAVE)
+            up: LinkReceiver::new(
+                node.subscriber(&streams::SLAVE_FROM_MASTER)
                     .map_err(e("virtual point"))?,
-                s.link.master_to_slave.clone(),
-                Direction::MasterToSlave.rng(cfg.rt.rt.seed),
-            )
-            .map_err(e(Direction::MasterToSlave.key()))?,
+                Direction::Up,
+                SampleKind::Position,
+            ),
             estimate_in: node
                 .subscriber(&streams::UAV_ESTIMATE)
                 .map_err(e("virtual point"))?,

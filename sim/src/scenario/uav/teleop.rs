@@ -874,4 +874,16 @@ fn link_loss_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, c: LinkC
         moved_before_reengage,
         0.02,
     );
+    // The operator's deliberate action brings the link back (the press
+    // reaches the slave within the largest one-way delay, give or take
+    // the losses: allow the rest of the run).
+    if c.reengage_at + c.reengage_for < cfg.run.duration {
+        let reengaged = (0..t.len()).any(|i| t[i] >= c.reengage_at && link[i] == 0.0);
+        summary.at_least(
+            "reengaged_after_button",
+            "the operator's re-engage brings the link back",
+            f64::from(u8::from(reengaged)),
+            1.0,
+        );
+    }
 }

@@ -1,0 +1,74 @@
+//! The loops' packets (`UpSample`, `DownSample`) as wire-format packets
+//! ([`teleop_link::wire::Packet`]).
+
+use teleop_link::wire::{Direction, Packet, SampleKind};
+use teleop_topics::{DownSample, Stamped, UpSample};
+
+/// A packet a loop publishes for the network: how it goes on the wire.
+pub trait Outbound: Stamped {
+    /// The direction it travels.
+    const DIRECTION: Direction;
+    /// What its sample is.
+    const KIND: SampleKind;
+    /// The wire packet: the sender's sequence number and send time (its
+    /// iceoryx2 header, stamped by the loop's publisher), sample, flags.
+    fn to_packet(&self) -> Packet;
+}
+
+impl Outbound for UpSample {
+    const DIRECTION: Direction = Direction::Up;
+    const KIND: SampleKind = SampleKind::Position;
+    fn to_packet(&self) -> Packet {
+        Packet {
+            direction: Self::DIRECTION,
+            kind: Self::KIND,
+            seq: self.header.seq,
+            t_ns: self.header.t_ns,
+            origin_t_ns: self.origin_t_ns,
+            sample: self.q,
+            // The UAV master shuffles no energy (§4.3: the virtual point's
+            // own PSPM-free passivity); the field is there for the WMR.
+            energy: 0.0,
+            flags: self.flags,
+        }
+    }
+}
+
+impl Outbound for DownSample {
+    const DIRECTION: Direction = Direction::Down;
+    const KIND: SampleKind = SampleKind::Feedback;
+    fn to_packet(&self) -> Packet {
+        Packet {
+            direction: Self::DIRECTION,
+            kind: Self::KIND,
+            seq: self.header.seq,
+            t_ns: self.header.t_ns,
+            origin_t_ns: 0,
+            sample: self.y,
+            energy: 0.0,
+            flags: self.flags,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use teleop_topics::{Header, flags};
+
+    #[test]
+    fn an_up_sample_round_trips_through_the_wire() {
+        let u = UpSample {
+            header: Header { seq: 9, t_ns: 123 },
+            q: [0.01, -0.02, 0.03],
+            origin_t_ns: 100,
+            flags: flags::REENGAGE,
+            reserved: 0,
+        };
+        let bytes = teleop_link::wire::encode(&u.to_packet()).unwrap();
+        let p = Packet::decode_expecting(&bytes, Direction::Up, SampleKind::Position).unwrap();
+        assert_eq!((p.seq, p.t_ns, p.origin_t_ns, p.sample), (9, 123, 100, u.q));
+        assert!(p.reengage());
+        assert_eq!(flags::REENGAGE, teleop_link::wire::flags::REENGAGE);
+    }
+}

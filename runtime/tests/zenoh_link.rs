@@ -1,0 +1,326 @@
+//! The Zenoh link on loopback (127.0.0.1 only), with mutual TLS:
+//! certificates made for the test by `scripts/make-certs.sh`, never
+//! committed. Two sessions meet and carry a packet; a stranger whose
+//! certificate the CA did not sign is refused; and `teleop run --role
+//! master` / `--role slave` as separate processes teleoperate the UAV over
+//! Zenoh through a link cut, with the energy bound held and every step of
+//! the watchdog checked.
+#![cfg(feature = "zenoh")]
+
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use teleop_runtime::config::{RunConfig, ZenohSection};
+use teleop_runtime::link::Transport;
+use teleop_runtime::link::zenoh::ZenohTransport;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("teleop-zenoh-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `dir/<ca>/` holds a CA and a certificate `name` signed by it.
+fn cert(dir: &Path, ca: &str, name: &str) -> (String, String, String) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/make-certs.sh");
+    let d = dir.join(ca);
+    let out = Command::new("bash")
+        .arg(&script)
+        .arg(&d)
+        .arg(name)
+        .output()
+        .expect("bash and openssl");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p = |f: String| d.join(f).to_string_lossy().into_owned();
+    (
+        p("ca.pem".into()),
+        p(format!("{name}.pem")),
+        p(format!("{name}.key")),
+    )
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn section(
+    (ca, cert, key): &(String, String, String),
+    connect: &[String],
+    listen: &[String],
+) -> ZenohSection {
+    let mut z = RunConfig::load(None).unwrap().rt.transport.zenoh;
+    z.ca = ca.clone();
+    z.cert = cert.clone();
+    z.key = key.clone();
+    z.connect = connect.to_vec();
+    z.listen = listen.to_vec();
+    z.robot = format!("it{}", std::process::id());
+    z
+}
+
+/// Poll `t` until a frame arrives or `within` passes.
+fn next_frame(t: &mut ZenohTransport, within: Duration) -> Option<Vec<u8>> {
+    let until = Instant::now() + within;
+    while Instant::now() < until {
+        if let Some(f) = t.receive(0.0) {
+            return Some(f.as_bytes().to_vec());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    None
+}
+
+#[test]
+fn sessions_meet_over_mutual_tls_and_a_stranger_is_refused() {
+    let dir = scratch("mtls");
+    let slave_id = cert(&dir, "lab", "slave");
+    let master_id = cert(&dir, "lab", "master");
+    let stranger = cert(&dir, "elsewhere", "master");
+    let ep = vec![format!("tls/127.0.0.1:{}", free_port())];
+    let up = "teleop/it/master_to_slave";
+    let down = "teleop/it/slave_to_master";
+
+    let mut slave = ZenohTransport::open(&section(&slave_id, &[], &ep), down, up).unwrap();
+    // The stranger trusts the lab's CA (it would accept the slave), but its
+    // own certificate is signed by another CA: the slave refuses it.
+    let stranger_z = section(&(slave_id.0.clone(), stranger.1, stranger.2), &ep, &[]);
+    let mut rogue = ZenohTransport::open(&stranger_z, up, down).unwrap();
+    assert!(
+        !rogue.wait_for_peer(Duration::from_secs(3)),
+        "the slave accepted a certificate its CA did not sign"
+    );
+    assert_eq!(rogue.peers(), 0);
+    let _ = rogue.send(0.0, &[0xAA; 72]);
+    assert_eq!(
+        next_frame(&mut slave, Duration::from_millis(500)),
+        None,
+        "a refused peer's frame arrived"
+    );
+    drop(rogue);
+
+    // The lab's master is let in, and its frame crosses.
+    let mut master = ZenohTransport::open(&section(&master_id, &ep, &[]), up, down).unwrap();
+    assert!(
+        master.wait_for_peer(Duration::from_secs(10)),
+        "mTLS peers did not meet"
+    );
+    assert!(slave.wait_for_peer(Duration::from_secs(10)));
+    let mut got = None;
+    for _ in 0..50 {
+        master.send(0.0, &[7; 72]).unwrap();
+        got = next_frame(&mut slave, Duration::from_millis(100));
+        if got.is_some() {
+            break;
+        }
+    }
+    assert_eq!(got.as_deref(), Some(&[7u8; 72][..]));
+    slave.send(0.0, &[9; 72]).unwrap();
+    assert_eq!(
+        next_frame(&mut master, Duration::from_secs(5)).as_deref(),
+        Some(&[9u8; 72][..])
+    );
+}
+
+#[test]
+fn a_master_refuses_a_slave_whose_certificate_is_not_the_labs() {
+    let dir = scratch("impostor");
+    let master_id = cert(&dir, "lab", "master");
+    let impostor = cert(&dir, "elsewhere", "slave");
+    let ep = vec![format!("tls/127.0.0.1:{}", free_port())];
+    let up = "teleop/it2/master_to_slave";
+    let down = "teleop/it2/slave_to_master";
+    // The impostor listens with a certificate of another CA and trusts the
+    // lab's CA so that the refusal is the master's.
+    let imp = section(&(master_id.0.clone(), impostor.1, impostor.2), &[], &ep);
+    let _impostor = ZenohTransport::open(&imp, down, up).unwrap();
+    let master = ZenohTransport::open(&section(&master_id, &ep, &[]), up, down).unwrap();
+    assert!(!master.wait_for_peer(Duration::from_secs(3)));
+    assert_eq!(master.peers(), 0);
+}
+
+fn teleop() -> &'static str {
+    env!("CARGO_BIN_EXE_teleop")
+}
+
+fn start(role: &str, ns: &str, dir: &Path, config: &Path, extra: &[String]) -> Child {
+    Command::new(teleop())
+        .args(["run", "--role", role, "--namespace", ns])
+        .arg("--config")
+        .arg(config)
+        .arg("--out")
+        .arg(dir.join(role))
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn finish(mut c: Child, what: &str) -> (ExitStatus, String) {
+    let deadline = Instant::now() + Duration::from_secs(180);
+    loop {
+        if let Some(status) = c.try_wait().unwrap() {
+            let out = c.wait_with_output().unwrap();
+            let text = format!(
+                "{what}: {status}\n--- stdout\n{}\n--- stderr\n{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            return (status, text);
+        }
+        if Instant::now() > deadline {
+            let _ = c.kill();
+            panic!("{what} did not end within 180 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn config(dir: &Path, name: &str, id: &(String, String, String)) -> PathBuf {
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/uav_link_loss.toml"),
+    )
+    .unwrap();
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &p,
+        format!(
+            "{base}\n[transport.zenoh]\nca = {:?}\ncert = {:?}\nkey = {:?}\nrobot = \"it{}\"\npeer_timeout_s = 20.0\n",
+            id.0,
+            id.1,
+            id.2,
+            std::process::id()
+        ),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn master_and_slave_processes_teleoperate_over_zenoh_through_a_link_cut() {
+    let dir = scratch("run");
+    let ns = format!("teleop-zenoh-{}", std::process::id());
+    let slave_cfg = config(&dir, "slave", &cert(&dir, "lab", "slave"));
+    let master_cfg = config(&dir, "master", &cert(&dir, "lab", "master"));
+    let port = free_port();
+    // One time origin for every process: the operator's script and the
+    // link cut (8-16 s) line up as in `teleop sim uav_link_loss`.
+    let at = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+        + 8.0;
+    let common = |extra: &[&str]| {
+        let mut v = vec!["--start-at".to_owned(), format!("{at:.3}")];
+        v.extend(extra.iter().map(|s| (*s).to_owned()));
+        v
+    };
+    let recorder = start(
+        "recorder",
+        &ns,
+        &dir,
+        &slave_cfg,
+        &common(&["--duration", "24.2s"]),
+    );
+    let plant = start(
+        "plant",
+        &ns,
+        &dir,
+        &slave_cfg,
+        &common(&["--duration", "24s"]),
+    );
+    let listen = format!("tls/127.0.0.1:{port}");
+    let slave = start(
+        "slave",
+        &ns,
+        &dir,
+        &slave_cfg,
+        &common(&["--duration", "24s", "--link", "zenoh", "--listen", &listen]),
+    );
+    let master = start(
+        "master",
+        &ns,
+        &dir,
+        &master_cfg,
+        &common(&["--duration", "24s", "--link", "zenoh", "--connect", &listen]),
+    );
+    let mut log = String::new();
+    for (c, what) in [(plant, "plant"), (slave, "slave"), (master, "master")] {
+        let (status, text) = finish(c, what);
+        log.push_str(&text);
+        assert!(status.success(), "{log}");
+    }
+    let (_, text) = finish(recorder, "recorder");
+    log.push_str(&text);
+    // The link closed the loop both ways over Zenoh, and the cut was cut.
+    let m = json(&dir.join("master/loops.json"));
+    let s = json(&dir.join("slave/loops.json"));
+    let n = |v: &serde_json::Value, path: &[&str]| {
+        let mut x = v;
+        for k in path {
+            x = &x[*k];
+        }
+        x.as_f64()
+            .unwrap_or_else(|| panic!("{path:?} missing\n{log}"))
+    };
+    assert!(n(&m, &["counts", "master", "accepted"]) > 100.0, "{log}");
+    assert!(
+        n(&s, &["counts", "virtual_point", "accepted"]) > 100.0,
+        "{log}"
+    );
+    assert!(
+        n(&m, &["counts", "link", "relays", "master", "cut"]) > 1000.0,
+        "{log}"
+    );
+    assert!(
+        n(&s, &["counts", "link", "relays", "slave", "cut"]) > 500.0,
+        "{log}"
+    );
+    for (v, side) in [(&m, "master"), (&s, "virtual_point")] {
+        let refused = &v["counts"][side]["frames"]["refused"];
+        assert_eq!(
+            refused.as_object().map(|o| o.len()),
+            Some(0),
+            "{side}: {refused}\n{log}"
+        );
+    }
+    // Every check of the scenario, from the recorder's trace: the energy
+    // bound and storage (Th. 4.2 i, (4.39)), clearance, and each step of
+    // the link loss: hold after T_hold, land after T_land, no automatic
+    // re-engagement, the operator's re-engage.
+    let summary = json(&dir.join("recorder/summary.json"));
+    for name in [
+        "passivity_margin_J",
+        "storage_margin_J",
+        "vp_min_clearance_m",
+        "watchdog_trip_delay_s",
+        "vp_speed_while_holding_mps",
+        "landed_after_t_land",
+        "vp_speed_before_reengage_mps",
+        "reengaged_after_button",
+    ] {
+        let c = summary["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap_or_else(|| panic!("no check {name}\n{summary}\n{log}"));
+        assert_eq!(c["passed"], true, "{name}: {c}\n{log}");
+    }
+}
