@@ -20,5 +20,6 @@ pub mod link;
 pub mod live;
 pub mod loops;
 pub mod record;
+pub mod replay;
 pub mod run;
 pub mod supervisor;

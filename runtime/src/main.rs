@@ -37,6 +37,10 @@ enum Command {
     /// Draw the PNG figures of an MCAP recording (`sim --mcap` or `run
     /// --mcap`): the same figures the run drew.
     Plot(cli::plot::PlotArgs),
+    /// Replay a `run --mcap` recording's master loop from its recorded
+    /// inputs and check every state it published, byte for byte (exit 0
+    /// identical, 1 different, 2 not replayable).
+    Replay(cli::replay::ReplayArgs),
     /// Run the benchmarks (the `teleop-bench` binary built next to this one).
     Bench(cli::bench::BenchArgs),
 }
@@ -48,6 +52,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cli::run::run(args),
         Command::Config(args) => cli::config::run(args),
         Command::Plot(args) => cli::plot::run(args),
+        Command::Replay(args) => cli::replay::run(args),
         Command::Bench(args) => cli::bench::run(args),
     }
 }

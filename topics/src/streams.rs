@@ -13,6 +13,7 @@ use crate::frame::WireFrame;
 use crate::haptic::{HapticForce, HapticState};
 use crate::link::{DownSample, UpSample};
 use crate::master::MasterState;
+use crate::master_inputs::MasterInputs;
 use crate::topic::{Settings, Topic};
 use crate::uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};
 use crate::vp::VpState;
@@ -53,8 +54,24 @@ const PACKETS: Settings = Settings {
 pub const HAPTIC_STATE: Topic<HapticState> = Topic::new("haptic/state", STATE);
 /// `haptic/force`: master → plant, 1 kHz.
 pub const HAPTIC_FORCE: Topic<HapticForce> = Topic::new("haptic/force", COMMAND);
-/// `master/state`: master → recorder, 1 kHz.
-pub const MASTER_STATE: Topic<MasterState> = Topic::new("master/state", STATE);
+/// A 1 kHz stream the recorder must see whole (replay refuses gaps): it
+/// drains at about 100 Hz, or every 200 ms when idle, so the buffer holds
+/// 512 samples (0.5 s); the history gives a recorder that subscribes just
+/// after the first ticks those samples too.
+const REPLAYED: Settings = Settings {
+    history: 64,
+    buffer: 512,
+    safe_overflow: true,
+    max_publishers: 1,
+    max_subscribers: 2,
+};
+
+/// `master/state`: master → recorder, 1 kHz, every sample (replay
+/// compares each one).
+pub const MASTER_STATE: Topic<MasterState> = Topic::new("master/state", REPLAYED);
+/// `master/inputs`: what each master tick read (clock, device reading,
+/// feedback packets) → recorder, 1 kHz, every sample (replay feeds them).
+pub const MASTER_INPUTS: Topic<MasterInputs> = Topic::new("master/inputs", REPLAYED);
 /// `master/to_slave`: the master's packets as sent, before the network.
 pub const MASTER_TO_SLAVE: Topic<UpSample> = Topic::new("master/to_slave", PACKETS);
 /// `slave/to_master`: the slave's packets as sent, before the network.

@@ -3,5 +3,6 @@
 pub mod bench;
 pub mod config;
 pub mod plot;
+pub mod replay;
 pub mod run;
 pub mod sim;

@@ -3,16 +3,18 @@
 //! packets to the slave. The same order as the simulator's master tick:
 //! receptions first, then the law, so the force held over the coming
 //! period uses the set-position PSPM has just paid for.
+//!
+//! The tick's logic is [`MasterCore`]; this loop does the I/O around it
+//! and publishes the tick's inputs on `master/inputs` so a recording can
+//! replay it (`teleop replay`).
 
-use nalgebra::Vector3;
 use teleop_control::master::{HapticMaster, HapticParams};
-use teleop_control::watchdog::{LinkWatchdog, WatchdogParams};
+use teleop_control::watchdog::WatchdogParams;
 use teleop_drivers::traits::HapticDevice;
-use teleop_sim::channel::SendTimer;
-use teleop_sim::scenario::uav::teleop::link_state_code;
-use teleop_topics::{MasterState, Publisher, UpSample, all_finite, flags};
+use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample};
 
-use super::{arr, nanos, v3};
+use super::master_core::{Feedback, MasterCore};
+use super::{arr, nanos};
 use crate::link::{LinkReceiver, ReceiverCounts};
 
 /// What the master counted.
@@ -35,159 +37,129 @@ pub struct MasterCounts {
     pub sent: u64,
 }
 
+/// The publishers of the master loop.
+pub struct MasterOutputs {
+    /// `q(k)` packets (`master/to_slave`).
+    pub up: Publisher<UpSample>,
+    /// The state after each tick (`master/state`).
+    pub state: Publisher<MasterState>,
+    /// The inputs of each tick (`master/inputs`).
+    pub inputs: Publisher<MasterInputs>,
+}
+
 /// The master loop over a haptic device `D`.
 pub struct MasterLoop<D: HapticDevice> {
     device: D,
-    law: HapticMaster,
-    watchdog: LinkWatchdog,
-    timer: SendTimer,
+    core: MasterCore,
     down: LinkReceiver,
-    up_out: Publisher<UpSample>,
-    state_out: Publisher<MasterState>,
-    force_limit: f64,
-    tau: Vector3<f64>,
-    counts: MasterCounts,
+    out: MasterOutputs,
+    t0: f64,
+    packets: [Feedback; MASTER_MAX_PACKETS],
+    write_errors: u64,
+    sent: u64,
 }
 
 impl<D: HapticDevice> MasterLoop<D> {
     /// The loop with the law `params`, an active `device`, the feedback
-    /// link `down`, and the publishers of `q(k)` and of its state. The
-    /// force is saturated at the smaller of the law's and the device's
-    /// limit.
-    #[allow(clippy::too_many_arguments)]
+    /// link `down`, and its publishers. The force is saturated at the
+    /// smaller of the law's and the device's limit.
     pub fn new(
         params: HapticParams,
         watchdog: WatchdogParams,
         send_period: f64,
         device: D,
         down: LinkReceiver,
-        up_out: Publisher<UpSample>,
-        state_out: Publisher<MasterState>,
+        out: MasterOutputs,
         t0: f64,
     ) -> Result<Self, teleop_control::ParamError> {
         let force_limit = params.force_limit.min(device.limits().max_force);
         Ok(Self {
-            law: HapticMaster::new(params, Vector3::zeros())?,
-            watchdog: LinkWatchdog::new(watchdog, t0)?,
-            timer: SendTimer::from_secs(send_period)?.with_phase(nanos(t0)),
+            core: MasterCore::new(params, watchdog, send_period, force_limit, t0)?,
             device,
             down,
-            up_out,
-            state_out,
-            force_limit,
-            tau: Vector3::zeros(),
-            counts: MasterCounts::default(),
+            out,
+            t0,
+            packets: [Feedback::default(); MASTER_MAX_PACKETS],
+            write_errors: 0,
+            sent: 0,
         })
     }
 
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`) after `dt`
     /// seconds since the last one.
     pub fn tick(&mut self, t: f64, dt: f64) {
-        let mut reading_t_ns = 0;
-        let mut q = Vector3::zeros();
-        match self.device.read(t, dt) {
-            Ok(r) if all_finite(r.position.as_slice()) && all_finite(r.velocity.as_slice()) => {
-                reading_t_ns = nanos(r.t);
-                q = r.position;
-                self.receive(t, &q);
-                let out = self.law.step(dt, &q, &r.velocity);
-                self.tau = saturate(&out.force, self.force_limit);
-                if !out.valid {
-                    self.counts.bad_readings += 1;
+        let reading = self.device.read(t, dt).ok();
+        let mut inputs = MasterInputs {
+            t,
+            dt,
+            t0: self.t0,
+            force_limit: self.core.force_limit(),
+            ..Default::default()
+        };
+        let mut n = 0;
+        if let Some(r) = &reading {
+            inputs.reading_ok = 1;
+            inputs.reading_t = r.t;
+            inputs.position = arr(&r.position);
+            inputs.velocity = arr(&r.velocity);
+            inputs.buttons = r.buttons;
+            // Packets are taken only when the law will use them (as
+            // before the core existed); more than the slots wait a tick.
+            if MasterCore::usable(r) {
+                while n < MASTER_MAX_PACKETS {
+                    let Some(p) = self.down.receive() else { break };
+                    self.packets[n] = Feedback {
+                        seq: p.seq,
+                        sample: p.sample,
+                    };
+                    inputs.packet_seq[n] = p.seq;
+                    inputs.packet_sample[n] = p.sample;
+                    n += 1;
                 }
-                self.watchdog.update(t);
-                self.send(t, &q, r.buttons, reading_t_ns);
-            }
-            _ => {
-                // Safe state: zero force; the set-position holds.
-                self.counts.bad_readings += 1;
-                self.tau = Vector3::zeros();
             }
         }
-        if self.device.write(t, dt, &self.tau).is_err() {
-            self.counts.write_errors += 1;
-        }
-        let stats = self.law.stats();
-        let ybar = self.law.set_position();
-        let _ = self.state_out.publish(
-            nanos(t),
-            MasterState {
-                q: arr(&q),
-                tau: arr(&self.tau),
-                ybar: arr(&ybar),
-                energy: self.law.energy(),
-                spring_energy: self.law.spring_energy(&q),
-                accepted: stats.accepted,
-                modulated: self.counts.modulated,
-                rejected: self.counts.rejected,
-                bad_readings: self.counts.bad_readings,
-                reading_t_ns,
-                link_state: link_state_code(self.watchdog.state()) as u32,
-                ..Default::default()
-            },
-        );
-    }
-
-    fn receive(&mut self, t: f64, q: &Vector3<f64>) {
-        while let Some(p) = self.down.receive() {
-            self.counts.received += 1;
-            match self.law.receive(p.seq, &v3(&p.sample), q) {
-                Ok(a) => {
-                    self.counts.accepted += 1;
-                    self.counts.modulated += u64::from(a.modulated);
-                    self.watchdog.packet(t, true);
-                }
-                Err(_) => self.counts.rejected += 1,
+        inputs.n_packets = n as u32;
+        let _ = self.out.inputs.publish(nanos(t), inputs);
+        let out = self.core.tick(t, dt, reading.as_ref(), &self.packets[..n]);
+        for _ in 0..out.sends {
+            if self.out.up.publish(nanos(t), out.send).is_ok() {
+                self.sent += 1;
             }
         }
-    }
-
-    fn send(&mut self, t: f64, q: &Vector3<f64>, buttons: u32, origin_t_ns: u64) {
-        for _ in 0..super::due_sends(&mut self.timer, t, 4) {
-            let flags = if buttons & 1 != 0 { flags::REENGAGE } else { 0 };
-            if self
-                .up_out
-                .publish(
-                    nanos(t),
-                    UpSample {
-                        q: arr(q),
-                        origin_t_ns,
-                        flags,
-                        ..Default::default()
-                    },
-                )
-                .is_ok()
-            {
-                self.counts.sent += 1;
-            }
+        if self.device.write(t, dt, &out.tau).is_err() {
+            self.write_errors += 1;
         }
+        let _ = self.out.state.publish(nanos(t), out.state);
     }
 
     /// Zero force and the device deactivated (the end of a run, or a stop).
     pub fn safe_stop(&mut self, t: f64) {
-        self.tau = Vector3::zeros();
-        let _ = self.device.write(t, 0.0, &self.tau);
+        self.core.zero_force();
+        let _ = self.device.write(t, 0.0, &nalgebra::Vector3::zeros());
         let _ = self.device.deactivate();
     }
 
     /// The law (for the report).
     pub fn law(&self) -> &HapticMaster {
-        &self.law
+        self.core.law()
     }
 
     /// The counts so far.
     pub fn counts(&self) -> MasterCounts {
-        self.counts
+        let c = self.core.counts();
+        MasterCounts {
+            bad_readings: c.bad_readings,
+            write_errors: self.write_errors,
+            received: c.received,
+            accepted: c.accepted,
+            modulated: c.modulated,
+            rejected: c.rejected,
+            sent: self.sent,
+        }
     }
 
     /// The feedback link's counts (frames, decoder refusals by reason).
     pub fn link(&self) -> ReceiverCounts {
         self.down.counts()
     }
-}
-
-/// `f` radially saturated at `limit`.
-fn saturate(f: &Vector3<f64>, limit: f64) -> Vector3<f64> {
-    let n = f.norm();
-    if n > limit { f * (limit / n) } else { *f }
 }

@@ -11,6 +11,7 @@
 
 pub mod flight;
 pub mod master;
+pub mod master_core;
 pub mod plant;
 pub mod virtual_point;
 

@@ -4,7 +4,7 @@
 use serde_json::{Map, Value, json};
 use teleop_sim::trace::Trace;
 use teleop_topics::{
-    HapticState, Header, LoopDiag, LoopName, MasterState, UavTruth, VpState, streams,
+    HapticState, Header, LoopDiag, LoopName, MasterInputs, MasterState, UavTruth, VpState, streams,
 };
 
 /// A field of a recorded sample: its JSON Schema and its JSON value.
@@ -191,6 +191,27 @@ json_message!(
 );
 
 json_message!(
+    MasterInputs,
+    streams::MASTER_INPUTS,
+    "teleop.MasterInputs",
+    [
+        t,
+        dt,
+        t0,
+        force_limit,
+        reading_t,
+        position,
+        velocity,
+        packet_seq,
+        packet_sample,
+        reading_ok,
+        buttons,
+        n_packets,
+    ],
+    skip[reserved]
+);
+
+json_message!(
     UavTruth,
     streams::UAV_TRUTH,
     "teleop.UavTruth",
@@ -333,6 +354,7 @@ mod tests {
     fn schemas_name_every_field_of_the_json() {
         check::<HapticState>();
         check::<MasterState>();
+        check::<MasterInputs>();
         check::<UavTruth>();
         check::<VpState>();
         check::<LoopDiag>();

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use teleop_sim::scenario::{FigureSpec, Outcome};
 use teleop_sim::trace::Trace;
-use teleop_topics::{HapticState, LoopDiag, MasterState, UavTruth, VpState};
+use teleop_topics::{HapticState, LoopDiag, MasterInputs, MasterState, UavTruth, VpState};
 
 use super::figures;
 use super::json::{JsonMessage, TRACE_TOPIC, trace_columns, trace_rows, trace_schema};
@@ -91,6 +91,7 @@ impl TopicSink {
         };
         sink.topic::<HapticState>()?;
         sink.topic::<MasterState>()?;
+        sink.topic::<MasterInputs>()?;
         sink.topic::<UavTruth>()?;
         sink.topic::<VpState>()?;
         sink.topic::<LoopDiag>()?;

@@ -16,7 +16,7 @@ use teleop_sim::scenario::uav::teleop::{COLUMNS, Config, Tally, clearance};
 use teleop_sim::summary::PacketCounts;
 use teleop_sim::trace::Trace;
 use teleop_topics::{
-    HapticState, LoopDiag, MasterState, Node, OpenError, UavTruth, VpState, streams,
+    HapticState, LoopDiag, MasterInputs, MasterState, Node, OpenError, UavTruth, VpState, streams,
 };
 
 use crate::loops::{secs, v3};
@@ -55,6 +55,7 @@ pub struct Recording {
 struct Ports {
     haptic: teleop_topics::Subscriber<HapticState>,
     master: teleop_topics::Subscriber<MasterState>,
+    inputs: teleop_topics::Subscriber<MasterInputs>,
     truth: teleop_topics::Subscriber<UavTruth>,
     vp: teleop_topics::Subscriber<VpState>,
     diag: teleop_topics::Subscriber<LoopDiag>,
@@ -65,6 +66,7 @@ fn open(node: &Node) -> Result<Ports, OpenError> {
     Ok(Ports {
         haptic: node.subscriber(&streams::HAPTIC_STATE)?,
         master: node.subscriber(&streams::MASTER_STATE)?,
+        inputs: node.subscriber(&streams::MASTER_INPUTS)?,
         truth: node.subscriber(&streams::UAV_TRUTH)?,
         vp: node.subscriber(&streams::VP_STATE)?,
         diag: node.subscriber(&streams::DIAG_LOOPS)?,
@@ -134,12 +136,14 @@ pub fn record(
     let gaps = BTreeMap::from([
         (streams::HAPTIC_STATE.name, p.haptic.stats().gaps),
         (streams::MASTER_STATE.name, p.master.stats().gaps),
+        (streams::MASTER_INPUTS.name, p.inputs.stats().gaps),
         (streams::UAV_TRUTH.name, p.truth.stats().gaps),
         (streams::VP_STATE.name, p.vp.stats().gaps),
     ]);
     let stats = [
         p.haptic.stats(),
         p.master.stats(),
+        p.inputs.stats(),
         p.truth.stats(),
         p.vp.stats(),
     ];
@@ -212,6 +216,9 @@ impl Recorder<'_> {
                 .min_passivity_margin
                 .min(h.min_port_energy + self.e0);
             keep(&mut self.haptic, h);
+        }
+        while let Ok(Some(i)) = p.inputs.receive() {
+            self.log(&i);
         }
         while let Ok(Some(m)) = p.master.receive() {
             self.log(&m);
