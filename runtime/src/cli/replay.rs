@@ -7,16 +7,51 @@ use std::process::ExitCode;
 use clap::Args;
 use teleop_runtime::replay::rt;
 
+fn sim(path: &std::path::Path) -> ExitCode {
+    match teleop_runtime::replay::sim::replay(path) {
+        Err(e) => {
+            eprintln!("teleop replay: {e}");
+            ExitCode::from(2)
+        }
+        Ok(r) => match &r.first_mismatch {
+            Some((topic, i, rec, rep)) => {
+                println!(
+                    "replay: `{}` (sim) differs at {topic} #{i}\n  recorded: {rec}\n  replayed: {rep}",
+                    r.scenario
+                );
+                ExitCode::from(1)
+            }
+            None if !r.summary_identical => {
+                println!(
+                    "replay: `{}` (sim): {} messages identical, the summary differs",
+                    r.scenario, r.messages
+                );
+                ExitCode::from(1)
+            }
+            None => {
+                println!(
+                    "replay: `{}` (sim, re-run from its config and seed): {} messages and the summary identical",
+                    r.scenario, r.messages
+                );
+                ExitCode::SUCCESS
+            }
+        },
+    }
+}
+
 /// Arguments of `teleop replay`.
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
-    /// The MCAP recording (`teleop run --mcap`).
+    /// The MCAP recording (`teleop run --mcap` or `teleop sim --mcap`).
     file: PathBuf,
 }
 
 /// Run `teleop replay`: exit 0 if every state is identical, 1 at the
 /// first difference, 2 if the file cannot be replayed.
 pub fn run(args: ReplayArgs) -> ExitCode {
+    if teleop_runtime::replay::sim::is_sim_recording(&args.file) {
+        return sim(&args.file);
+    }
     let out = match rt::replay(&args.file) {
         Ok(o) => o,
         Err(e) => {

@@ -1,35 +1,25 @@
 //! `teleop replay` on a `teleop run --mcap` recording: the master loop
 //! re-run from its recorded inputs reproduces every recorded
 //! `master/state` byte for byte; one altered input makes it differ at
-//! that tick; a recording without inputs, or with a gap, is refused.
+//! that tick; a recording without inputs, or with a gap, is refused. On a
+//! `teleop sim --mcap` recording: the scenario re-run from its recorded
+//! config and seed reproduces every message; one altered trace row is
+//! found.
 //!
 //! No wall-clock assertion: the run lasts a fixed span and the checks are
 //! on what it recorded.
 
+mod common;
+
+use common::{output_text as text, teleop};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use teleop_runtime::record::mcap::McapFile;
 
-fn teleop() -> &'static str {
-    env!("CARGO_BIN_EXE_teleop")
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("teleop-it-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}\n--- stdout\n{}\n--- stderr\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::scratch("it", name)
 }
 
 fn replay(file: &Path) -> Output {
@@ -170,4 +160,40 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_sim_recording_replays_identically_and_an_altered_row_is_found() {
+    let dir = scratch("replay-sim");
+    let file = dir.join("sim.mcap");
+    let cfg = dir.join("short.toml");
+    std::fs::write(&cfg, "[run]\nduration = 3.0\n").unwrap();
+    let out = Command::new(teleop())
+        .args(["sim", "uav_teleop", "--seed", "3"])
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--mcap")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let ok = replay(&file);
+    let log = text(&ok);
+    assert!(ok.status.success(), "{log}");
+    assert!(log.contains("messages and the summary identical"), "{log}");
+    // One trace row's time nudged by one digit: replay names that row.
+    let altered = dir.join("altered.mcap");
+    rewrite(&file, &altered, |topic, i, json| {
+        Some(if topic == "trace" && i == 100 {
+            json.replacen("\"t\":", "\"t\":1", 1)
+        } else {
+            json.to_owned()
+        })
+    });
+    let bad = replay(&altered);
+    let log = text(&bad);
+    assert_eq!(bad.status.code(), Some(1), "{log}");
+    assert!(log.contains("differs at trace #100"), "{log}");
 }

@@ -1,0 +1,122 @@
+//! Replay of a `teleop sim --mcap` recording: the scenario re-run from
+//! the recorded config and seed through the same code, written to a
+//! second recording, and every message of every channel (trace, `/tf`,
+//! `/scene`) and the summary compared byte for byte.
+//!
+//! The simulator's inputs (the operator model, the sensors' noise, the
+//! network's fates) are seeded models, so here they are regenerated from
+//! the seed rather than read back; an rt recording's inputs are read back
+//! ([`super::rt`]).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::record::sink::write_outcome;
+
+/// What a sim replay found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimReplay {
+    /// The scenario.
+    pub scenario: String,
+    /// Messages compared.
+    pub messages: u64,
+    /// The first message that differs: (channel, index, recorded,
+    /// replayed), or a count mismatch as `(channel, n, ..)`.
+    pub first_mismatch: Option<(String, u64, String, String)>,
+    /// The summary JSON is identical.
+    pub summary_identical: bool,
+}
+
+/// Each channel's messages in order: (log time, data).
+type Messages = BTreeMap<String, Vec<(u64, Vec<u8>)>>;
+/// The metadata records by name.
+type Metadata = BTreeMap<String, BTreeMap<String, String>>;
+
+fn load(path: &Path) -> Result<(Messages, Metadata), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut msgs = Messages::new();
+    let mut meta = BTreeMap::new();
+    let bad = |e: ::mcap::McapError| format!("{}: not a readable MCAP file: {e}", path.display());
+    for r in ::mcap::read::LinearReader::new(&bytes).map_err(bad)? {
+        if let ::mcap::records::Record::Metadata(m) = r.map_err(bad)? {
+            meta.insert(m.name, m.metadata);
+        }
+    }
+    for m in ::mcap::MessageStream::new(&bytes).map_err(bad)? {
+        let m = m.map_err(bad)?;
+        msgs.entry(m.channel.topic.clone())
+            .or_default()
+            .push((m.log_time, m.data.into_owned()));
+    }
+    Ok((msgs, meta))
+}
+
+/// Whether `path` is a `teleop sim` recording (it names its scenario and
+/// seed and has no `master/inputs`).
+pub fn is_sim_recording(path: &Path) -> bool {
+    load(path).is_ok_and(|(m, meta)| {
+        !m.contains_key("master/inputs")
+            && meta.get("scenario").is_some_and(|s| s.contains_key("seed"))
+    })
+}
+
+/// Re-run the scenario of the sim recording `path` and compare.
+pub fn replay(path: &Path) -> Result<SimReplay, String> {
+    let (recorded, meta) = load(path)?;
+    let get = |rec: &str, key: &str| {
+        meta.get(rec)
+            .and_then(|m| m.get(key))
+            .cloned()
+            .ok_or_else(|| format!("{}: no `{rec}.{key}` metadata", path.display()))
+    };
+    let name = get("scenario", "name")?;
+    let seed: u64 = get("scenario", "seed")?
+        .parse()
+        .map_err(|_| format!("{}: `scenario.seed` is not a number", path.display()))?;
+    let config = get("config", "toml")?;
+    let info = teleop_sim::scenario::find(&name).map_err(|e| e.to_string())?;
+    let outcome = info
+        .run(Some(&config), seed, &mut |_| {})
+        .map_err(|e| format!("re-running `{name}`: {e}"))?;
+    let again = std::env::temp_dir().join(format!("teleop-replay-{}.mcap", std::process::id()));
+    write_outcome(&again, &name, seed, &config, &outcome).map_err(|e| e.to_string())?;
+    let replayed = load(&again);
+    let _ = std::fs::remove_file(&again);
+    let (replayed, meta2) = replayed?;
+    let mut messages = 0;
+    let mut first_mismatch = None;
+    'all: for (topic, rec) in &recorded {
+        let rep = replayed.get(topic).map_or(&[][..], |v| v.as_slice());
+        if rec.len() != rep.len() {
+            first_mismatch = Some((
+                topic.clone(),
+                rec.len() as u64,
+                format!("{} messages", rec.len()),
+                format!("{} messages", rep.len()),
+            ));
+            break;
+        }
+        for (i, (a, b)) in rec.iter().zip(rep).enumerate() {
+            messages += 1;
+            if a != b {
+                first_mismatch = Some((
+                    topic.clone(),
+                    i as u64,
+                    String::from_utf8_lossy(&a.1).into_owned(),
+                    String::from_utf8_lossy(&b.1).into_owned(),
+                ));
+                break 'all;
+            }
+        }
+    }
+    let summary = |m: &Metadata| m.get("summary").and_then(|s| s.get("json")).cloned();
+    if messages == 0 && first_mismatch.is_none() {
+        return Err(format!("{}: no messages to compare", path.display()));
+    }
+    Ok(SimReplay {
+        scenario: name,
+        messages,
+        first_mismatch,
+        summary_identical: summary(&meta).is_some() && summary(&meta) == summary(&meta2),
+    })
+}
