@@ -5,18 +5,15 @@
 //! trace (hold, land, no automatic re-engagement, the operator's
 //! re-engage), passivity held throughout.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::Command;
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("teleop-emu-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{LINK_CUT_CHECKS, json, passed, teleop};
 
 fn run(dir: &Path, config: &Path, duration: &str) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_teleop"))
+    let out = Command::new(teleop())
         .args(["run", "--duration", duration])
         .arg("--namespace")
         .arg(format!(
@@ -40,23 +37,9 @@ fn run(dir: &Path, config: &Path, duration: &str) -> String {
     log
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn passed(summary: &serde_json::Value, name: &str, log: &str) {
-    let c = summary["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["name"] == name)
-        .unwrap_or_else(|| panic!("no check {name}\n{summary}"));
-    assert_eq!(c["passed"], true, "{name}: {c}\n{log}");
-}
-
 #[test]
 fn the_emulator_gives_the_thesis_long_round_trip_and_loss() {
-    let dir = scratch("long");
+    let dir = common::scratch("emu", "long");
     let cfg = dir.join("long.toml");
     // Thesis §5.1, the long-delay runs: 1-2 s round trip, ~90 % loss.
     let link = "send_period = 0.005\ndelay = { kind = \"uniform\", min = 0.5, max = 1.0 }\nloss = { kind = \"bernoulli\", p = 0.9 }\nduplicate_probability = 0.01\n";
@@ -93,28 +76,16 @@ fn the_emulator_gives_the_thesis_long_round_trip_and_loss() {
         "{round_trip:?}\n{log}"
     );
     let summary = json(&dir.join("out/summary.json"));
-    passed(&summary, "passivity_margin_J", &log);
-    passed(&summary, "storage_margin_J", &log);
+    passed(&summary, &["passivity_margin_J", "storage_margin_J"], &log);
 }
 
 #[test]
 fn a_link_cut_holds_then_lands_and_waits_for_the_operator() {
-    let dir = scratch("cut");
+    let dir = common::scratch("emu", "cut");
     let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/uav_link_loss.toml");
     let log = run(&dir, &cfg, "24s");
     let summary = json(&dir.join("out/summary.json"));
-    for name in [
-        "passivity_margin_J",
-        "storage_margin_J",
-        "vp_min_clearance_m",
-        "watchdog_trip_delay_s",
-        "vp_speed_while_holding_mps",
-        "landed_after_t_land",
-        "vp_speed_before_reengage_mps",
-        "reengaged_after_button",
-    ] {
-        passed(&summary, name, &log);
-    }
+    passed(&summary, &LINK_CUT_CHECKS, &log);
     let loops = json(&dir.join("out/loops.json"));
     let relays = &loops["counts"]["link"]["relays"];
     for dir in ["master_to_slave", "slave_to_master"] {

@@ -13,29 +13,16 @@
 //! Nothing here asserts a duration: the checks are on what the clients
 //! and the recording received.
 
+mod common;
+
+use common::{output_text as text, teleop};
 use std::net::{SocketAddr, TcpListener};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn teleop() -> &'static str {
-    env!("CARGO_BIN_EXE_teleop")
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("teleop-live-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}\n--- stdout\n{}\n--- stderr\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::scratch("live", name)
 }
 
 /// A loopback port free a moment ago (the kernel's choice).

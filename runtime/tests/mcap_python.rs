@@ -5,27 +5,14 @@
 //! (config, git revision). A recording to a full disk (`/dev/full`) ends
 //! with an error naming the file.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn teleop() -> &'static str {
-    env!("CARGO_BIN_EXE_teleop")
-}
+use common::{output_text as text, teleop};
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("teleop-mcap-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}\n--- stdout\n{}\n--- stderr\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::scratch("mcap", name)
 }
 
 /// Python 3 with the `mcap` package, installed with pip if it is missing;

@@ -3,30 +3,17 @@
 //! back is the run's trace exactly, and a bad file is an error naming it
 //! (exit 2, no panic).
 
+mod common;
+
+use common::{output_text as text, teleop};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use teleop_runtime::record::mcap::McapFile;
 use teleop_runtime::record::read::{ReadFailure, read};
 
-fn teleop() -> &'static str {
-    env!("CARGO_BIN_EXE_teleop")
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("teleop-plot-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}\n--- stdout\n{}\n--- stderr\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::scratch("plot", name)
 }
 
 fn pngs(dir: &Path) -> Vec<PathBuf> {

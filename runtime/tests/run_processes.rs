@@ -8,19 +8,20 @@
 //! fixed spans of simulated-device time and the checks are on what they
 //! recorded.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+mod common;
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn teleop() -> &'static str {
-    env!("CARGO_BIN_EXE_teleop")
+use common::{check, json, teleop};
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    common::scratch("it", name)
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("teleop-it-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn finish(c: Child, what: &str) -> (std::process::ExitStatus, String) {
+    common::finish(c, what, 120)
 }
 
 /// The obstacle 1.3 m east of the start, so a short run reaches it.
@@ -46,42 +47,6 @@ fn start(role: &str, ns: &str, dir: &Path, config: &Path, duration: &str) -> Chi
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
-}
-
-/// Wait with a generous bound (a hung process fails the test instead of
-/// hanging CI); returns the status and the captured output.
-fn finish(mut c: Child, what: &str) -> (ExitStatus, String) {
-    let deadline = Instant::now() + Duration::from_secs(120);
-    loop {
-        if let Some(status) = c.try_wait().unwrap() {
-            let out = c.wait_with_output().unwrap();
-            let text = format!(
-                "{what}: {status}\n--- stdout\n{}\n--- stderr\n{}",
-                String::from_utf8_lossy(&out.stdout),
-                String::from_utf8_lossy(&out.stderr)
-            );
-            return (status, text);
-        }
-        if Instant::now() > deadline {
-            let _ = c.kill();
-            panic!("{what} did not end within 120 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap()
-}
-
-fn check<'a>(summary: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
-    summary["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["name"] == name)
-        .unwrap_or_else(|| panic!("no check {name} in {summary}"))
 }
 
 #[test]

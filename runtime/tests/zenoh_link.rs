@@ -7,20 +7,21 @@
 //! the watchdog checked.
 #![cfg(feature = "zenoh")]
 
+mod common;
+
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+use common::{LINK_CUT_CHECKS, finish, json, passed, teleop};
 
 use teleop_runtime::config::{RunConfig, ZenohSection};
 use teleop_runtime::link::Transport;
 use teleop_runtime::link::zenoh::ZenohTransport;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("teleop-zenoh-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("zenoh", name)
 }
 
 /// `dir/<ca>/` holds a CA and a certificate `name` signed by it.
@@ -149,10 +150,6 @@ fn a_master_refuses_a_slave_whose_certificate_is_not_the_labs() {
     assert_eq!(master.peers(), 0);
 }
 
-fn teleop() -> &'static str {
-    env!("CARGO_BIN_EXE_teleop")
-}
-
 fn start(role: &str, ns: &str, dir: &Path, config: &Path, extra: &[String]) -> Child {
     Command::new(teleop())
         .args(["run", "--role", role, "--namespace", ns])
@@ -165,31 +162,6 @@ fn start(role: &str, ns: &str, dir: &Path, config: &Path, extra: &[String]) -> C
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
-}
-
-fn finish(mut c: Child, what: &str) -> (ExitStatus, String) {
-    let deadline = Instant::now() + Duration::from_secs(180);
-    loop {
-        if let Some(status) = c.try_wait().unwrap() {
-            let out = c.wait_with_output().unwrap();
-            let text = format!(
-                "{what}: {status}\n--- stdout\n{}\n--- stderr\n{}",
-                String::from_utf8_lossy(&out.stdout),
-                String::from_utf8_lossy(&out.stderr)
-            );
-            return (status, text);
-        }
-        if Instant::now() > deadline {
-            let _ = c.kill();
-            panic!("{what} did not end within 180 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap()
 }
 
 fn config(dir: &Path, name: &str, id: &(String, String, String)) -> PathBuf {
@@ -220,12 +192,14 @@ fn master_and_slave_processes_teleoperate_over_zenoh_through_a_link_cut() {
     let master_cfg = config(&dir, "master", &cert(&dir, "lab", "master"));
     let port = free_port();
     // One time origin for every process: the operator's script and the
-    // link cut (8-16 s) line up as in `teleop sim uav_link_loss`.
+    // link cut (8-16 s) line up as in `teleop sim uav_link_loss`. 15 s
+    // leaves time to start four processes and meet over TLS on a loaded
+    // host (a start time already passed is refused, exit 2).
     let at = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_secs_f64()
-        + 8.0;
+        + 15.0;
     let common = |extra: &[&str]| {
         let mut v = vec!["--start-at".to_owned(), format!("{at:.3}")];
         v.extend(extra.iter().map(|s| (*s).to_owned()));
@@ -262,11 +236,11 @@ fn master_and_slave_processes_teleoperate_over_zenoh_through_a_link_cut() {
     );
     let mut log = String::new();
     for (c, what) in [(plant, "plant"), (slave, "slave"), (master, "master")] {
-        let (status, text) = finish(c, what);
+        let (status, text) = finish(c, what, 180);
         log.push_str(&text);
         assert!(status.success(), "{log}");
     }
-    let (_, text) = finish(recorder, "recorder");
+    let (_, text) = finish(recorder, "recorder", 180);
     log.push_str(&text);
     // The link closed the loop both ways over Zenoh, and the cut was cut.
     let m = json(&dir.join("master/loops.json"));
@@ -300,27 +274,10 @@ fn master_and_slave_processes_teleoperate_over_zenoh_through_a_link_cut() {
             "{side}: {refused}\n{log}"
         );
     }
-    // Every check of the scenario, from the recorder's trace: the energy
-    // bound and storage (Th. 4.2 i, (4.39)), clearance, and each step of
-    // the link loss: hold after T_hold, land after T_land, no automatic
-    // re-engagement, the operator's re-engage.
-    let summary = json(&dir.join("recorder/summary.json"));
-    for name in [
-        "passivity_margin_J",
-        "storage_margin_J",
-        "vp_min_clearance_m",
-        "watchdog_trip_delay_s",
-        "vp_speed_while_holding_mps",
-        "landed_after_t_land",
-        "vp_speed_before_reengage_mps",
-        "reengaged_after_button",
-    ] {
-        let c = summary["checks"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["name"] == name)
-            .unwrap_or_else(|| panic!("no check {name}\n{summary}\n{log}"));
-        assert_eq!(c["passed"], true, "{name}: {c}\n{log}");
-    }
+    // Every check of the scenario, from the recorder's trace.
+    passed(
+        &json(&dir.join("recorder/summary.json")),
+        &LINK_CUT_CHECKS,
+        &log,
+    );
 }

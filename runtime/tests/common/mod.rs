@@ -1,0 +1,92 @@
+//! What the process-level tests of `teleop run` share: a scratch
+//! directory, the binary, waiting for a child with a bound, the report's
+//! JSON and its checks.
+#![allow(dead_code)] // each test binary uses its own subset
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, ExitStatus};
+use std::time::{Duration, Instant};
+
+/// The `teleop` binary under test.
+pub fn teleop() -> &'static str {
+    env!("CARGO_BIN_EXE_teleop")
+}
+
+/// A fresh directory `teleop-<what>-<pid>-<name>` under the temp dir.
+pub fn scratch(what: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("teleop-{what}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Wait for `c` at most `secs` (a hung process fails the test instead of
+/// hanging CI); its status and its captured output.
+pub fn finish(mut c: Child, what: &str, secs: u64) -> (ExitStatus, String) {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Some(status) = c.try_wait().unwrap() {
+            let out = c.wait_with_output().unwrap();
+            let text = format!(
+                "{what}: {status}\n--- stdout\n{}\n--- stderr\n{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            return (status, text);
+        }
+        if Instant::now() > deadline {
+            let _ = c.kill();
+            panic!("{what} did not end within {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// A report file as JSON.
+pub fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+/// The check `name` of a `summary.json`.
+pub fn check<'a>(summary: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    summary["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == name)
+        .unwrap_or_else(|| panic!("no check {name} in {summary}"))
+}
+
+/// Assert that every check in `names` passed (`log` explains a failure).
+pub fn passed(summary: &serde_json::Value, names: &[&str], log: &str) {
+    for name in names {
+        let c = check(summary, name);
+        assert_eq!(c["passed"], true, "{name}: {c}\n{log}");
+    }
+}
+
+/// The checks of a `[link_cut]` run: the energy bound and storage
+/// (Th. 4.2 i, (4.39)), clearance, and each step of the link loss: hold
+/// after T_hold, land after T_land, no automatic re-engagement, the
+/// operator's re-engage.
+pub const LINK_CUT_CHECKS: [&str; 8] = [
+    "passivity_margin_J",
+    "storage_margin_J",
+    "vp_min_clearance_m",
+    "watchdog_trip_delay_s",
+    "vp_speed_while_holding_mps",
+    "landed_after_t_land",
+    "vp_speed_before_reengage_mps",
+    "reengaged_after_button",
+];
+
+/// A finished command's status and output, for a failure message.
+pub fn output_text(o: &std::process::Output) -> String {
+    format!(
+        "{}\n--- stdout\n{}\n--- stderr\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
