@@ -7,8 +7,9 @@
 //! the bench (the receiver first: it reports `ready`), pinned to two CPUs;
 //! crossbeam runs both ends as two pinned threads of one child. The
 //! latency is the receiver's `CLOCK_MONOTONIC` at arrival minus the
-//! sender's, carried in the payload. The Zenoh link has a slot that reports
-//! "not built" until it exists.
+//! sender's, carried in the payload. The Zenoh link's row points to its
+//! own measurement (`runtime/examples/zenoh_hop.rs`): the bench is built
+//! without the `zenoh` feature.
 
 mod ends;
 mod transport;
@@ -41,7 +42,7 @@ pub enum Transport {
     Crossbeam,
     /// A UDP socket on the loopback between two processes.
     Udp,
-    /// The Zenoh link between hosts (not built yet).
+    /// The Zenoh link between hosts (measured by `runtime/examples/zenoh_hop.rs`).
     Zenoh,
 }
 
@@ -328,7 +329,10 @@ pub fn run(cfg: &BenchConfig, quick: bool) -> IpcReport {
                 case,
                 rx: RxResult::default(),
                 tx: TxResult::default(),
-                error: Some("not built: the Zenoh link does not exist yet".into()),
+                error: Some(
+                    "measured apart: cargo run --release -p teleop-runtime --features zenoh --example zenoh_hop"
+                        .into(),
+                ),
             });
             continue;
         }

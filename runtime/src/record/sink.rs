@@ -10,10 +10,10 @@ use teleop_sim::trace::Trace;
 use teleop_topics::{HapticState, LoopDiag, MasterInputs, MasterState, UavTruth, VpState};
 
 use super::figures;
-use super::json::{JsonMessage, TRACE_TOPIC, trace_columns, trace_rows, trace_schema};
 use super::foxglove::{
     FRAME_TRANSFORMS, SCENE_UPDATE, frame_transforms_schema, scene_update_schema,
 };
+use super::json::{JsonMessage, TRACE_TOPIC, trace_columns, trace_rows, trace_schema};
 use super::mcap::{ChannelId, McapError, McapFile, write_provenance};
 use super::scene::{Frame, SCENE_TOPIC, TF_TOPIC, View};
 
