@@ -84,27 +84,11 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
     }
     if let Some(m) = &r.master {
         s.figure("master_bad_readings", m.counts.bad_readings as f64);
-        s.figure("link_overrun_slave_to_master", m.link.overrun as f64);
-        s.figure(
-            "link_refused_frames_slave_to_master",
-            m.link.rejected.total() as f64,
-        );
-        let d = &m.link.delay;
-        s.figure("link_delay_min_s_slave_to_master", d.min);
-        s.figure("link_delay_mean_s_slave_to_master", d.mean());
-        s.figure("link_delay_max_s_slave_to_master", d.max);
+        link_figures(s, "slave_to_master", &m.link);
     }
     if let Some(v) = &r.vp {
         s.figure("vp_bad_inputs", v.counts.bad_inputs as f64);
-        s.figure("link_overrun_master_to_slave", v.link.overrun as f64);
-        s.figure(
-            "link_refused_frames_master_to_slave",
-            v.link.rejected.total() as f64,
-        );
-        let d = &v.link.delay;
-        s.figure("link_delay_min_s_master_to_slave", d.min);
-        s.figure("link_delay_mean_s_master_to_slave", d.mean());
-        s.figure("link_delay_max_s_master_to_slave", d.max);
+        link_figures(s, "master_to_slave", &v.link);
     }
     if let Some(f) = &r.flight {
         s.figure("flight_blind_ticks", f.counts.blind_ticks as f64);
@@ -431,4 +415,17 @@ fn receiver(c: &crate::link::ReceiverCounts) -> serde_json::Value {
             "n": c.delay.n, "min": c.delay.min, "mean": c.delay.mean(), "max": c.delay.max,
         },
     })
+}
+
+/// The figures of one direction's received frames: overrun, refused,
+/// one-way delay (min, mean, max).
+fn link_figures(s: &mut teleop_sim::summary::Summary, side: &str, c: &crate::link::ReceiverCounts) {
+    s.figure(&format!("link_overrun_{side}"), c.overrun as f64);
+    s.figure(
+        &format!("link_refused_frames_{side}"),
+        c.rejected.total() as f64,
+    );
+    s.figure(&format!("link_delay_min_s_{side}"), c.delay.min);
+    s.figure(&format!("link_delay_mean_s_{side}"), c.delay.mean());
+    s.figure(&format!("link_delay_max_s_{side}"), c.delay.max);
 }
