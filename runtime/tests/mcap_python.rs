@@ -354,8 +354,12 @@ fn run_recording_opens_with_python_mcap() {
     for (topic, schema) in [
         ("haptic/state", "teleop.HapticState"),
         ("master/state", "teleop.MasterState"),
+        ("master/inputs", "teleop.MasterInputs"),
         ("uav/truth", "teleop.UavTruth"),
+        ("uav/estimate", "teleop.UavEstimate"),
         ("vp/state", "teleop.VpState"),
+        ("vp/inputs", "teleop.VpInputs"),
+        ("flight/inputs", "teleop.FlightInputs"),
         ("diag/loops", "teleop.LoopDiag"),
         ("trace", "teleop.TraceRow"),
         ("/tf", "foxglove.FrameTransforms"),

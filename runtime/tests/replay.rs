@@ -1,7 +1,10 @@
-//! `teleop replay` on a `teleop run --mcap` recording: the master loop
-//! re-run from its recorded inputs reproduces every recorded
-//! `master/state` byte for byte; one altered input makes it differ at
-//! that tick; a recording without inputs, or with a gap, is refused. On a
+//! `teleop replay` on a `teleop run --mcap` recording: the master,
+//! virtual-point and flight loops re-run from their recorded inputs
+//! reproduce every recorded `master/state`, `vp/state` and `uav/estimate`
+//! byte for byte; one altered input of a loop (a device reading, an
+//! estimate read by the virtual point, a motion-capture frame) makes that
+//! loop differ at that tick; a recording without inputs, or with a gap,
+//! is refused. On a
 //! `teleop sim --mcap` recording: the scenario re-run from its recorded
 //! config and seed reproduces every message; one altered trace row is
 //! found.
@@ -62,17 +65,70 @@ fn rewrite(src: &Path, dst: &Path, mut edit: impl FnMut(&str, usize, &str) -> Op
     out.finish().unwrap();
 }
 
-/// `json` with the first number of `"position":[` replaced by `value`.
-fn set_position_x(json: &str, value: &str) -> String {
-    let key = "\"position\":[";
-    let at = json.find(key).unwrap() + key.len();
-    let end = at + json[at..].find(',').unwrap();
+/// `json` with the first number of field `field` (an array, maybe
+/// nested) replaced by `value`.
+fn set_first(json: &str, field: &str, value: &str) -> String {
+    let key = format!("\"{field}\":[");
+    let mut at = json.find(&key).unwrap() + key.len();
+    while json[at..].starts_with('[') {
+        at += 1;
+    }
+    let end = at + json[at..].find([',', ']']).unwrap();
     format!("{}{value}{}", &json[..at], &json[end..])
 }
 
 fn seq_of(json: &str) -> u64 {
     let v: serde_json::Value = serde_json::from_str(json).unwrap();
     v["header"]["seq"].as_u64().unwrap()
+}
+
+/// The count `N` in `"{loop}: N ticks of ..., N/N {output} messages
+/// identical"`, after checking the line says all were identical.
+fn identical_ticks(said: &str, name: &str, output: &str) -> u64 {
+    let line = said
+        .lines()
+        .find(|l| l.starts_with(&format!("replay: {name}: ")))
+        .unwrap_or_else(|| panic!("no `{name}` line in: {said}"));
+    let n: u64 = line
+        .strip_prefix(&format!("replay: {name}: "))
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(
+        line.contains(&format!("{n}/{n} {output} messages identical")),
+        "{line}"
+    );
+    n
+}
+
+/// `file` copied to `dst` with the first number of `field` in the
+/// `index`-th message of `topic` for which `pick` holds (from the
+/// `from`-th on) nudged by 1e-3; the sequence number of that message.
+fn nudge(
+    file: &Path,
+    dst: &Path,
+    topic: &str,
+    from: usize,
+    pick: impl Fn(&serde_json::Value) -> bool,
+    field: &str,
+) -> u64 {
+    let mut at = None;
+    rewrite(file, dst, |t, i, json| {
+        if t == topic && i >= from && at.is_none() {
+            let v: serde_json::Value = serde_json::from_str(json).unwrap();
+            if pick(&v) {
+                at = Some(seq_of(json));
+                let mut x = &v[field];
+                while let Some(first) = x.get(0) {
+                    x = first;
+                }
+                let x = x.as_f64().unwrap();
+                return Some(set_first(json, field, &format!("{}", x + 1e-3)));
+            }
+        }
+        Some(json.to_owned())
+    });
+    at.unwrap_or_else(|| panic!("no {topic} message to alter"))
 }
 
 #[test]
@@ -89,50 +145,89 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out));
 
-    // The whole recording: identical.
+    // The whole recording: every loop identical.
     let r = replay(&file);
     let said = String::from_utf8_lossy(&r.stdout).into_owned();
     assert_eq!(r.status.code(), Some(0), "{}", text(&r));
-    let n: u64 = said
-        .strip_prefix("replay: ")
-        .and_then(|s| s.split(' ').next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("{said}"));
-    assert!(n > 1000, "{said}");
-    assert!(
-        said.contains(&format!("{n}/{n} master/state messages identical")),
-        "{said}"
-    );
     eprintln!("{said}");
+    assert!(
+        identical_ticks(&said, "master", "master/state") > 4000,
+        "{said}"
+    );
+    assert!(
+        identical_ticks(&said, "virtual point", "vp/state") > 400,
+        "{said}"
+    );
+    assert!(
+        identical_ticks(&said, "flight", "uav/estimate") > 200,
+        "{said}"
+    );
 
-    // One reading altered mid-run: differs at that tick, not before.
-    let altered = dir.join("altered.mcap");
-    let mut at = 0;
-    rewrite(&file, &altered, |topic, i, json| {
-        if topic == "master/inputs" && i == 700 {
-            at = seq_of(json);
-            let v: serde_json::Value = serde_json::from_str(json).unwrap();
-            let x = v["position"][0].as_f64().unwrap();
-            return Some(set_position_x(json, &format!("{}", x + 1e-3)));
-        }
-        Some(json.to_owned())
+    // One input of each loop altered mid-run: that loop differs at that
+    // tick, not before; the others stay identical.
+    let cases = [
+        (
+            "master",
+            "master/inputs",
+            "position",
+            700,
+            &(|_: &serde_json::Value| true) as &dyn Fn(&serde_json::Value) -> bool,
+        ),
+        (
+            "virtual point",
+            "vp/inputs",
+            "estimate_velocity",
+            100,
+            &|v: &serde_json::Value| v["estimate_read"] == 1 && v["estimate_valid"] == 1,
+        ),
+        (
+            "flight",
+            "flight/inputs",
+            "frame_position",
+            50,
+            &|v: &serde_json::Value| v["n_frames"].as_u64().unwrap_or(0) > 0,
+        ),
+    ];
+    for (name, topic, field, from, pick) in cases {
+        let altered = dir.join("altered.mcap");
+        let at = nudge(&file, &altered, topic, from, pick, field);
+        let r = replay(&altered);
+        let said = String::from_utf8_lossy(&r.stdout).into_owned();
+        assert_eq!(r.status.code(), Some(1), "{topic}: {}", text(&r));
+        assert!(
+            said.contains(&format!("replay: {name}: tick {at} differs")),
+            "{topic} #{at}: {said}"
+        );
+        assert!(
+            said.contains("recorded: {") && said.contains("replayed: {"),
+            "{said}"
+        );
+        assert_eq!(
+            said.matches("differs").count(),
+            1,
+            "only {name} differs: {said}"
+        );
+    }
+
+    // A master-only recording (no virtual-point and flight inputs): the
+    // master replayed, the others named as not recorded.
+    let master_only = dir.join("master-only.mcap");
+    rewrite(&file, &master_only, |topic, _, json| {
+        (topic != "vp/inputs" && topic != "flight/inputs").then(|| json.to_owned())
     });
-    let r = replay(&altered);
+    let r = replay(&master_only);
     let said = String::from_utf8_lossy(&r.stdout).into_owned();
-    assert_eq!(r.status.code(), Some(1), "{}", text(&r));
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    identical_ticks(&said, "master", "master/state");
     assert!(
-        said.contains(&format!("replay: tick {at} differs")),
-        "{said}"
-    );
-    assert!(
-        said.contains("recorded: {") && said.contains("replayed: {"),
+        said.contains("virtual point: not replayed, the recording has no `vp/inputs`"),
         "{said}"
     );
 
-    // Without the inputs (an old recording): exit 2, saying so.
+    // Without any inputs (an old recording): exit 2, saying so.
     let old = dir.join("old.mcap");
     rewrite(&file, &old, |topic, _, json| {
-        (topic != "master/inputs").then(|| json.to_owned())
+        (!topic.ends_with("/inputs")).then(|| json.to_owned())
     });
     let r = replay(&old);
     assert_eq!(r.status.code(), Some(2), "{}", text(&r));
@@ -142,23 +237,25 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
         text(&r)
     );
 
-    // A state the recorder missed: exit 2 naming the gap.
-    let gap = dir.join("gap.mcap");
-    let mut missing = 0;
-    rewrite(&file, &gap, |topic, i, json| {
-        if topic == "master/state" && i == 300 {
-            missing = seq_of(json);
-            return None;
-        }
-        Some(json.to_owned())
-    });
-    let r = replay(&gap);
-    let err = String::from_utf8_lossy(&r.stderr).into_owned();
-    assert_eq!(r.status.code(), Some(2), "{}", text(&r));
-    assert!(
-        err.contains(&format!("master/state missing [{missing}..={missing}]")),
-        "{err}"
-    );
+    // An output the recorder missed: exit 2 naming the gap.
+    for (topic, index) in [("master/state", 300), ("vp/state", 30)] {
+        let gap = dir.join("gap.mcap");
+        let mut missing = 0;
+        rewrite(&file, &gap, |t, i, json| {
+            if t == topic && i == index {
+                missing = seq_of(json);
+                return None;
+            }
+            Some(json.to_owned())
+        });
+        let r = replay(&gap);
+        let err = String::from_utf8_lossy(&r.stderr).into_owned();
+        assert_eq!(r.status.code(), Some(2), "{}", text(&r));
+        assert!(
+            err.contains(&format!("{topic} missing [{missing}..={missing}]")),
+            "{err}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -17,6 +17,7 @@
 
 mod diag;
 mod error;
+mod flight_inputs;
 mod frame;
 mod haptic;
 mod header;
@@ -29,10 +30,12 @@ pub mod streams;
 mod topic;
 mod uav;
 mod vp;
+mod vp_inputs;
 mod wake;
 
 pub use diag::{LoopDiag, LoopName};
 pub use error::{OpenError, ReceiveError, SendError};
+pub use flight_inputs::{FLIGHT_MAX_FRAMES, FlightInputs, mocap_end};
 pub use frame::{FRAME_CAPACITY, WireFrame};
 pub use haptic::{HapticForce, HapticState};
 pub use header::{Header, Stamped};
@@ -44,6 +47,7 @@ pub use port::{Publisher, Subscriber, SubscriberStats};
 pub use topic::{Settings, Topic};
 pub use uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};
 pub use vp::VpState;
+pub use vp_inputs::{VP_MAX_PACKETS, VpInputs};
 pub use wake::{Wake, WakeListener};
 
 /// True when every entry of a payload field is finite: the first check on

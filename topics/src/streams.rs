@@ -9,6 +9,7 @@
 //! starts from fresh data.
 
 use crate::diag::LoopDiag;
+use crate::flight_inputs::FlightInputs;
 use crate::frame::WireFrame;
 use crate::haptic::{HapticForce, HapticState};
 use crate::link::{DownSample, UpSample};
@@ -17,6 +18,7 @@ use crate::master_inputs::MasterInputs;
 use crate::topic::{Settings, Topic};
 use crate::uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};
 use crate::vp::VpState;
+use crate::vp_inputs::VpInputs;
 
 /// A 1 kHz state stream read newest-only by a loop and the recorder: a
 /// late joiner gets the newest sample at once.
@@ -66,6 +68,17 @@ const REPLAYED: Settings = Settings {
     max_subscribers: 2,
 };
 
+/// A 50-100 Hz stream the recorder must see whole (replay refuses gaps):
+/// 64 samples are 0.64 s at 100 Hz, three of the recorder's idle waits.
+/// Kept small: the publisher's shared-memory segment (a file under
+/// `/dev/shm`, so also under `RLIMIT_FSIZE`) grows with buffer × sample
+/// size, and a `flight/inputs` sample is 1 kB.
+const REPLAYED_SLOW: Settings = Settings {
+    history: 16,
+    buffer: 64,
+    ..REPLAYED
+};
+
 /// `master/state`: master → recorder, 1 kHz, every sample (replay
 /// compares each one).
 pub const MASTER_STATE: Topic<MasterState> = Topic::new("master/state", REPLAYED);
@@ -99,6 +112,13 @@ pub const UAV_ESTIMATE: Topic<UavEstimateSample> = Topic::new("uav/estimate", ST
 pub const UAV_TRUTH: Topic<UavTruth> = Topic::new("uav/truth", STATE);
 /// `vp/state`: virtual environment → flight stack and recorder, 100 Hz.
 pub const VP_STATE: Topic<VpState> = Topic::new("vp/state", STATE);
+/// `vp/inputs`: what each virtual-environment tick read (clock, estimate,
+/// `q(k)` packets) → recorder, 100 Hz, every sample (replay feeds them).
+pub const VP_INPUTS: Topic<VpInputs> = Topic::new("vp/inputs", REPLAYED_SLOW);
+/// `flight/inputs`: what each flight tick read (clock, motion-capture
+/// frames, desired trajectory) → recorder, 50 Hz, every sample (replay
+/// feeds them).
+pub const FLIGHT_INPUTS: Topic<FlightInputs> = Topic::new("flight/inputs", REPLAYED_SLOW);
 /// `diag/loops`: every loop's deadline statistics, about 1 Hz each; one
 /// publisher per loop.
 pub const DIAG_LOOPS: Topic<LoopDiag> = Topic::new(

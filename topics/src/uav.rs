@@ -60,6 +60,8 @@ pub struct UavEstimateSample {
     pub saturated: u32,
     /// The command sent at this tick: thrust \[N\].
     pub thrust: f64,
+    /// The command sent at this tick: body rates \[rad/s\].
+    pub rates: [f64; 3],
     /// Bad or missing inputs so far (safe state held).
     pub bad_inputs: u64,
     /// Device-reading time of the `q(k)` behind the trajectory this tick's

@@ -46,8 +46,9 @@ pub struct ReplayArgs {
     file: PathBuf,
 }
 
-/// Run `teleop replay`: exit 0 if every state is identical, 1 at the
-/// first difference, 2 if the file cannot be replayed.
+/// Run `teleop replay`: exit 0 if every recorded output of every loop
+/// replayed is identical, 1 at a difference, 2 if the file cannot be
+/// replayed.
 pub fn run(args: ReplayArgs) -> ExitCode {
     if teleop_runtime::replay::sim::is_sim_recording(&args.file) {
         return sim(&args.file);
@@ -59,23 +60,32 @@ pub fn run(args: ReplayArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if let Some(m) = &out.first_mismatch {
+    let mut code = ExitCode::SUCCESS;
+    for l in &out.loops {
+        if let Some(m) = &l.first_mismatch {
+            println!(
+                "replay: {}: tick {} differs (after {} identical {} messages)\n  recorded: {}\n  replayed: {}",
+                l.name, m.seq, l.identical, l.output, m.recorded, m.replayed
+            );
+            code = ExitCode::from(1);
+            continue;
+        }
         println!(
-            "replay: tick {} differs (after {} identical master/state messages)\n  recorded: {}\n  replayed: {}",
-            m.seq, out.identical, m.recorded, m.replayed
+            "replay: {}: {} ticks of {}, {}/{} {} messages identical",
+            l.name, l.ticks, l.inputs, l.identical, l.recorded, l.output
         );
-        return ExitCode::from(1);
+        if l.identical != l.recorded {
+            println!(
+                "replay: {}: {} recorded {} messages had no recorded inputs",
+                l.name,
+                l.recorded - l.identical,
+                l.output
+            );
+            code = ExitCode::from(1);
+        }
     }
-    println!(
-        "replay: {} ticks, {}/{} master/state messages identical",
-        out.ticks, out.identical, out.recorded
-    );
-    if out.identical != out.recorded {
-        println!(
-            "replay: {} recorded states had no recorded inputs",
-            out.recorded - out.identical
-        );
-        return ExitCode::from(1);
+    for [name, topic] in &out.not_recorded {
+        println!("replay: {name}: not replayed, the recording has no `{topic}`");
     }
-    ExitCode::SUCCESS
+    code
 }

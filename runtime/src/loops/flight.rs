@@ -3,20 +3,22 @@
 //! from the virtual-environment loop, the backstepping law (4.15), and the
 //! command out through the UAV driver. The same steps as the simulator's
 //! `FlightRig::control`.
+//!
+//! The tick's logic is [`FlightCore`]; this loop does the I/O around it
+//! and publishes the tick's inputs on `flight/inputs` so a recording can
+//! replay it (`teleop replay`).
 
 use nalgebra::Vector3;
-use teleop_control::uav::{
-    Backstepping, BacksteppingParams, DesiredTrajectory, EstimatorParams, MocapEstimator,
-};
-use teleop_drivers::traits::{MotionCapture, Uav, UavCommand};
+use teleop_control::uav::{BacksteppingParams, EstimatorParams};
+use teleop_drivers::traits::{MotionCapture, Uav};
 use teleop_drivers::{Error as _, ErrorKind};
-use teleop_topics::{Publisher, Subscriber, UavEstimateSample, VpState, all_finite};
+use teleop_topics::{
+    FLIGHT_MAX_FRAMES, FlightInputs, Publisher, Subscriber, UavEstimateSample, VpState, mocap_end,
+};
 
-use super::{arr, nanos, secs, v3};
-
-/// A desired trajectory older than this is not followed: the UAV holds
-/// where it is (the slave's safe state) \[s\].
-pub const DESIRED_TIMEOUT: f64 = 0.5;
+pub use super::flight_core::DESIRED_TIMEOUT;
+use super::flight_core::{FlightCore, MocapEnd, MocapFrame};
+use super::{arr, nanos};
 
 /// What the flight loop counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -36,25 +38,30 @@ pub struct FlightCounts {
     pub write_errors: u64,
 }
 
+/// The topics of a [`FlightLoop`].
+pub struct FlightPorts {
+    /// The desired trajectory (`vp/state`).
+    pub vp_in: Subscriber<VpState>,
+    /// The estimate and command of each tick (`uav/estimate`).
+    pub estimate_out: Publisher<UavEstimateSample>,
+    /// The inputs of each tick (`flight/inputs`).
+    pub inputs_out: Publisher<FlightInputs>,
+}
+
 /// The flight loop over a vehicle `U` and a motion-capture system `M`.
 pub struct FlightLoop<U: Uav, M: MotionCapture> {
     uav: U,
     mocap: M,
     body: &'static str,
-    estimator: MocapEstimator,
-    controller: Backstepping,
-    vp_in: Subscriber<VpState>,
-    estimate_out: Publisher<UavEstimateSample>,
-    desired: DesiredTrajectory,
-    desired_t: f64,
-    landed: bool,
-    hold: Option<Vector3<f64>>,
-    origin_t_ns: u64,
-    counts: FlightCounts,
+    core: FlightCore,
+    ports: FlightPorts,
+    t0: f64,
+    frames: [MocapFrame; FLIGHT_MAX_FRAMES],
+    write_errors: u64,
 }
 
 impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
-    /// The loop flying `uav` after the desired trajectory of `vp_in`, with
+    /// The loop flying `uav` after the desired trajectory of `ports`, with
     /// `mocap`'s body `body` as the vehicle, holding `start` until the
     /// first trajectory arrives.
     #[allow(clippy::too_many_arguments)]
@@ -64,131 +71,91 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
         uav: U,
         mocap: M,
         body: &'static str,
-        vp_in: Subscriber<VpState>,
-        estimate_out: Publisher<UavEstimateSample>,
+        ports: FlightPorts,
         start: Vector3<f64>,
         t0: f64,
     ) -> Result<Self, teleop_control::ParamError> {
         Ok(Self {
-            estimator: MocapEstimator::new(estimator)?,
-            controller: Backstepping::new(backstepping, backstepping.hover_thrust())?,
+            core: FlightCore::new(backstepping, estimator, start, t0)?,
             uav,
             mocap,
             body,
-            vp_in,
-            estimate_out,
-            desired: DesiredTrajectory::hold(start),
-            desired_t: t0,
-            landed: false,
-            hold: None,
-            origin_t_ns: 0,
-            counts: FlightCounts::default(),
+            ports,
+            t0,
+            frames: [MocapFrame {
+                t: 0.0,
+                position: Vector3::zeros(),
+                attitude: nalgebra::Rotation3::identity(),
+            }; FLIGHT_MAX_FRAMES],
+            write_errors: 0,
         })
     }
 
     /// One tick at `t` (seconds of `CLOCK_MONOTONIC`) after `dt` seconds.
     pub fn tick(&mut self, t: f64, dt: f64) {
-        self.frames(t, dt);
-        self.read_desired(t);
-        let estimate = self.estimator.estimate(t);
-        let (thrust, rates, saturated) = match estimate {
-            Some(_) if self.landed => {
-                let idle = self.controller.params().lambda_min;
-                (idle, Vector3::zeros(), false)
-            }
-            Some(state) => {
-                let desired = if t - self.desired_t <= DESIRED_TIMEOUT {
-                    self.hold = None;
-                    self.desired
-                } else {
-                    // Safe state: hold where the UAV is.
-                    self.counts.bad_desired += 1;
-                    DesiredTrajectory::hold(*self.hold.get_or_insert(state.position))
-                };
-                let c = self.controller.step(dt, &state, &desired);
-                (c.thrust, c.body_rates, !c.flags.is_empty())
-            }
-            None => {
-                self.counts.blind_ticks += 1;
-                self.controller.hover();
-                (self.controller.thrust(), Vector3::zeros(), false)
-            }
+        let mut inputs = FlightInputs {
+            t,
+            dt,
+            t0: self.t0,
+            ..Default::default()
         };
-        self.counts.saturated += u64::from(saturated);
-        self.estimator.command(t, thrust, &rates);
-        if self
-            .uav
-            .write(t, dt, &UavCommand { thrust, rates })
-            .is_err()
-        {
-            self.counts.write_errors += 1;
+        let (n, end) = self.frames(t, dt, &mut inputs);
+        let desired = self.ports.vp_in.latest().ok().flatten();
+        if let Some(v) = &desired {
+            inputs.desired_read = 1;
+            inputs.desired_t_ns = v.header.t_ns;
+            inputs.desired_origin_t_ns = v.origin_t_ns;
+            inputs.desired = [v.x, v.v, v.a, v.j];
+            inputs.desired_landed = v.landed;
         }
-        let (position, velocity, valid) = match estimate {
-            Some(s) => (s.position, s.velocity, 1),
-            None => (Vector3::zeros(), Vector3::zeros(), 0),
-        };
-        let _ = self.estimate_out.publish(
-            nanos(t),
-            UavEstimateSample {
-                position: arr(&position),
-                velocity: arr(&velocity),
-                valid,
-                saturated: u32::from(saturated),
-                thrust,
-                bad_inputs: self.counts.bad_frames + self.counts.bad_desired,
-                origin_t_ns: self.origin_t_ns,
-                ..Default::default()
-            },
-        );
+        let _ = self.ports.inputs_out.publish(nanos(t), inputs);
+        let out = self
+            .core
+            .tick(t, dt, &self.frames[..n], end, desired.as_ref());
+        if self.uav.write(t, dt, &out.command).is_err() {
+            self.write_errors += 1;
+        }
+        let _ = self.ports.estimate_out.publish(nanos(t), out.estimate);
     }
 
-    /// Every unread frame, oldest first, into the estimator.
-    fn frames(&mut self, t: f64, dt: f64) {
-        loop {
+    /// The unread frames of the vehicle, oldest first, into the slots
+    /// (more than the slots wait for the next tick), and how reading
+    /// ended. A driver error ends the reads, so a driver that keeps
+    /// failing cannot hold the loop here.
+    fn frames(&mut self, t: f64, dt: f64, inputs: &mut FlightInputs) -> (usize, MocapEnd) {
+        let mut n = 0;
+        let end = loop {
+            if n == FLIGHT_MAX_FRAMES {
+                break MocapEnd::Drained;
+            }
             match self.mocap.read(t, dt) {
                 Ok(Some(info)) => {
                     if let Some(b) = self.mocap.body(self.body) {
-                        self.estimator.frame(info.t, &b.position, &b.attitude);
-                        self.counts.frames += 1;
+                        self.frames[n] = MocapFrame {
+                            t: info.t,
+                            position: b.position,
+                            attitude: b.attitude,
+                        };
+                        inputs.frame_t[n] = info.t;
+                        inputs.frame_position[n] = arr(&b.position);
+                        inputs.frame_attitude[n].copy_from_slice(b.attitude.matrix().as_slice());
+                        n += 1;
                     }
                 }
-                Ok(None) => break,
-                Err(err)
-                    if self.counts.frames == 0
-                        && matches!(err.kind(), ErrorKind::Timeout | ErrorKind::Disconnected) =>
-                {
-                    // No frame yet: the system's latency has not elapsed
-                    // since start-up (blind ticks hold hover, counted there).
-                    break;
+                Ok(None) => break MocapEnd::Drained,
+                Err(err) if matches!(err.kind(), ErrorKind::Timeout | ErrorKind::Disconnected) => {
+                    break MocapEnd::Timeout;
                 }
-                Err(_) => {
-                    // A refused frame is dropped (counted); the rest wait
-                    // for the next tick, so a driver that keeps failing
-                    // cannot hold the loop here.
-                    self.counts.bad_frames += 1;
-                    break;
-                }
+                Err(_) => break MocapEnd::Refused,
             }
-        }
-    }
-
-    fn read_desired(&mut self, t: f64) {
-        if let Ok(Some(v)) = self.vp_in.latest() {
-            let ok = [&v.x, &v.v, &v.a, &v.j].iter().all(|a| all_finite(&a[..]));
-            if ok {
-                self.desired = DesiredTrajectory {
-                    x: v3(&v.x),
-                    v: v3(&v.v),
-                    a: v3(&v.a),
-                    j: v3(&v.j),
-                };
-                self.desired_t = secs(v.header.t_ns).min(t);
-                self.landed = v.landed != 0;
-                self.origin_t_ns = v.origin_t_ns;
-            } else {
-                self.counts.bad_desired += 1;
-            }
-        }
+        };
+        inputs.n_frames = n as u32;
+        inputs.mocap_end = match end {
+            MocapEnd::Drained => mocap_end::NONE,
+            MocapEnd::Timeout => mocap_end::TIMEOUT,
+            MocapEnd::Refused => mocap_end::REFUSED,
+        };
+        (n, end)
     }
 
     /// Motors to a safe state at the end of a run or on a stop: the
@@ -201,11 +168,19 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
 
     /// The counts so far.
     pub fn counts(&self) -> FlightCounts {
-        self.counts
+        let c = self.core.counts();
+        FlightCounts {
+            frames: c.frames,
+            bad_frames: c.bad_frames,
+            blind_ticks: c.blind_ticks,
+            bad_desired: c.bad_desired,
+            saturated: c.saturated,
+            write_errors: self.write_errors,
+        }
     }
 
     /// Frames the estimator refused.
     pub fn estimator_rejected(&self) -> u64 {
-        self.estimator.rejected()
+        self.core.estimator_rejected()
     }
 }

@@ -10,10 +10,12 @@
 //! counted and put the loop in its safe state.
 
 pub mod flight;
+pub mod flight_core;
 pub mod master;
 pub mod master_core;
 pub mod plant;
 pub mod virtual_point;
+pub mod vp_core;
 
 /// Nanoseconds of `CLOCK_MONOTONIC` → seconds.
 pub fn secs(t_ns: u64) -> f64 {

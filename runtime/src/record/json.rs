@@ -4,7 +4,8 @@
 use serde_json::{Map, Value, json};
 use teleop_sim::trace::Trace;
 use teleop_topics::{
-    HapticState, Header, LoopDiag, LoopName, MasterInputs, MasterState, UavTruth, VpState, streams,
+    FlightInputs, HapticState, Header, LoopDiag, LoopName, MasterInputs, MasterState,
+    UavEstimateSample, UavTruth, VpInputs, VpState, streams,
 };
 
 /// A field of a recorded sample: its JSON Schema and its JSON value.
@@ -249,6 +250,64 @@ json_message!(
 );
 
 json_message!(
+    VpInputs,
+    streams::VP_INPUTS,
+    "teleop.VpInputs",
+    [
+        t,
+        t0,
+        estimate_t_ns,
+        estimate_position,
+        estimate_velocity,
+        packet_seq,
+        packet_origin_t_ns,
+        packet_sample,
+        packet_flags,
+        estimate_read,
+        estimate_valid,
+        n_packets,
+    ],
+    skip[reserved]
+);
+
+json_message!(
+    UavEstimateSample,
+    streams::UAV_ESTIMATE,
+    "teleop.UavEstimate",
+    [
+        position,
+        velocity,
+        valid,
+        saturated,
+        thrust,
+        rates,
+        bad_inputs,
+        origin_t_ns,
+    ]
+);
+
+json_message!(
+    FlightInputs,
+    streams::FLIGHT_INPUTS,
+    "teleop.FlightInputs",
+    [
+        t,
+        dt,
+        t0,
+        frame_t,
+        frame_position,
+        frame_attitude,
+        desired_t_ns,
+        desired_origin_t_ns,
+        desired,
+        n_frames,
+        mocap_end,
+        desired_read,
+        desired_landed,
+    ]
+);
+
+json_message!(
     LoopDiag,
     streams::DIAG_LOOPS,
     "teleop.LoopDiag",
@@ -357,6 +416,9 @@ mod tests {
         check::<MasterInputs>();
         check::<UavTruth>();
         check::<VpState>();
+        check::<VpInputs>();
+        check::<UavEstimateSample>();
+        check::<FlightInputs>();
         check::<LoopDiag>();
         assert_eq!(
             HapticState::schema()["properties"]["position"]["maxItems"],

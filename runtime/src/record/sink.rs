@@ -7,7 +7,10 @@ use std::path::Path;
 
 use teleop_sim::scenario::{FigureSpec, Outcome};
 use teleop_sim::trace::Trace;
-use teleop_topics::{HapticState, LoopDiag, MasterInputs, MasterState, UavTruth, VpState};
+use teleop_topics::{
+    FlightInputs, HapticState, LoopDiag, MasterInputs, MasterState, UavEstimateSample, UavTruth,
+    VpInputs, VpState,
+};
 
 use super::figures;
 use super::foxglove::{
@@ -45,9 +48,9 @@ pub fn plot_metadata(
 use crate::live::{LiveChannel, LiveServer};
 
 /// The recorder's sink: `haptic/state`, `master/state`, `uav/truth`,
-/// `vp/state` and `diag/loops`, every sample the recorder drains, to an
-/// MCAP file, the live view (`teleop run --live`), or both: every channel
-/// added with [`add_json_channel`](Self::add_json_channel) goes to each.
+/// `vp/state`, `uav/estimate`, the three loops' `*/inputs` and
+/// `diag/loops`, every sample the recorder drains, to an MCAP file, the
+/// live view (`teleop run --live`), or both: every channel added with [`add_json_channel`](Self::add_json_channel) goes to each.
 #[derive(Debug)]
 pub struct TopicSink {
     file: Option<McapFile>,
@@ -64,7 +67,7 @@ pub struct SinkChannel {
 }
 
 impl TopicSink {
-    /// Create `path` with the five channels and the run's metadata: the
+    /// Create `path` with the channels and the run's metadata: the
     /// merged config (TOML), the git revision and `run` (`entries`, e.g.
     /// role and namespace).
     pub fn create(
@@ -75,7 +78,7 @@ impl TopicSink {
         Self::open(Some(path), None, config_toml, run)
     }
 
-    /// The five channels to an MCAP file at `path` (with the metadata of
+    /// The channels to an MCAP file at `path` (with the metadata of
     /// [`create`](Self::create)) if given, and to `live` if given.
     pub fn open(
         path: Option<&Path>,
@@ -86,7 +89,7 @@ impl TopicSink {
         let mut sink = Self {
             file: path.map(McapFile::create).transpose()?,
             live,
-            channels: Vec::with_capacity(8),
+            channels: Vec::with_capacity(12),
             buf: Vec::with_capacity(1024),
         };
         sink.topic::<HapticState>()?;
@@ -94,6 +97,9 @@ impl TopicSink {
         sink.topic::<MasterInputs>()?;
         sink.topic::<UavTruth>()?;
         sink.topic::<VpState>()?;
+        sink.topic::<VpInputs>()?;
+        sink.topic::<UavEstimateSample>()?;
+        sink.topic::<FlightInputs>()?;
         sink.topic::<LoopDiag>()?;
         if let Some(f) = &mut sink.file {
             write_provenance(f, config_toml)?;

@@ -63,6 +63,60 @@ pub fn f64_of(tok: &str) -> Option<f64> {
     }
 }
 
+/// The fields of a recorded message read back exactly: [`tokens`] by
+/// key, each accessor `None` if the field is missing or malformed.
+pub struct Fields<'a>(BTreeMap<&'a str, Vec<&'a str>>);
+
+impl<'a> Fields<'a> {
+    /// The fields of the JSON object `text` (see [`tokens`]).
+    pub fn parse(text: &'a str) -> Option<Self> {
+        tokens(text).map(Self)
+    }
+
+    fn tok(&self, key: &str, i: usize) -> Option<&'a str> {
+        self.0.get(key)?.get(i).copied()
+    }
+
+    /// The `i`-th number of `key` as an `f64`.
+    pub fn f64_at(&self, key: &str, i: usize) -> Option<f64> {
+        f64_of(self.tok(key, i)?)
+    }
+
+    /// The number `key` as an `f64`.
+    pub fn f64(&self, key: &str) -> Option<f64> {
+        self.f64_at(key, 0)
+    }
+
+    /// The `i`-th number of `key` as a `u64`.
+    pub fn u64_at(&self, key: &str, i: usize) -> Option<u64> {
+        self.tok(key, i)?.parse().ok()
+    }
+
+    /// The number `key` as a `u64`.
+    pub fn u64(&self, key: &str) -> Option<u64> {
+        self.u64_at(key, 0)
+    }
+
+    /// The number `key` as a `u32`.
+    pub fn u32(&self, key: &str) -> Option<u32> {
+        self.tok(key, 0)?.parse().ok()
+    }
+
+    /// `N` numbers of `key` from the `at`-th, as `f64`s.
+    pub fn f64s<const N: usize>(&self, key: &str, at: usize) -> Option<[f64; N]> {
+        let mut out = [0.0; N];
+        for (i, v) in out.iter_mut().enumerate() {
+            *v = self.f64_at(key, at + i)?;
+        }
+        Some(out)
+    }
+
+    /// The header's sequence number.
+    pub fn seq(&self) -> Option<u64> {
+        self.u64_at("header", 0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,5 +130,10 @@ mod tests {
         assert!(tokens("[1]").is_none());
         assert!(f64_of("null").unwrap().is_nan());
         assert_eq!(f64_of("0.1"), Some(0.1));
+        let f = Fields::parse(r#"{"header":{"seq":7,"t_ns":1},"p":[0.5,2,3]}"#).unwrap();
+        assert_eq!(f.seq(), Some(7));
+        assert_eq!(f.f64s::<2>("p", 1), Some([2.0, 3.0]));
+        assert_eq!(f.f64s::<3>("p", 1), None);
+        assert_eq!(f.u32("missing"), None);
     }
 }

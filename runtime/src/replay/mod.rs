@@ -1,13 +1,20 @@
 //! `teleop replay`: the determinism contract. A `teleop run --mcap`
-//! recording holds every input of the master loop's ticks
-//! (`master/inputs`) and every state it published (`master/state`);
-//! [`rt::replay`] feeds the inputs in order to a fresh
-//! [`MasterCore`](crate::loops::master_core::MasterCore) built from the
-//! recorded config and compares each state it produces, serialised as the
-//! recorder serialises it, byte for byte with the recorded one. A
-//! `teleop sim --mcap` recording is re-run from its recorded config and
-//! seed ([`sim::replay`]) and every message compared.
+//! recording holds every input of each loop's ticks (`master/inputs`,
+//! `vp/inputs`, `flight/inputs`: clock, device readings, received
+//! packets, motion-capture frames, the trajectory read) and every output
+//! it published (`master/state`, `vp/state`, `uav/estimate`);
+//! [`rt::replay`] feeds each loop's inputs in order to a fresh core
+//! ([`MasterCore`](crate::loops::master_core::MasterCore),
+//! [`VpCore`](crate::loops::vp_core::VpCore),
+//! [`FlightCore`](crate::loops::flight_core::FlightCore)) built from the
+//! recorded config, on the recorded clock, and compares each output it
+//! produces, serialised as the recorder serialises it, byte for byte with
+//! the recorded one. A `teleop sim --mcap` recording is re-run from its
+//! recorded config and seed ([`sim::replay`]) and every message compared.
 
+pub mod flight;
 pub mod json_tokens;
+pub mod master;
 pub mod rt;
 pub mod sim;
+pub mod virtual_point;

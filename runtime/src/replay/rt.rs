@@ -1,16 +1,16 @@
-//! Replay of a `teleop run --mcap` recording's master loop.
+//! Replay of a `teleop run --mcap` recording: each loop whose inputs were
+//! recorded (master, virtual point, flight) re-run tick by tick through a
+//! fresh core built from the recorded config, every output it produces
+//! compared byte for byte with the recorded one.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use teleop_drivers::traits::HapticReading;
-use teleop_topics::{Header, MASTER_MAX_PACKETS, MasterState, streams};
-
-use super::json_tokens::{f64_of, tokens};
+use super::flight::FlightReplay;
+use super::json_tokens::Fields;
+use super::master::MasterReplay;
+use super::virtual_point::VpReplay;
 use crate::config::RunConfig;
-use crate::loops::master_core::{Feedback, MasterCore};
-use crate::loops::{nanos, v3};
-use crate::record::json::JsonMessage;
 
 /// Why a recording cannot be replayed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -21,10 +21,10 @@ pub enum ReplayFailure {
     NotMcap,
     /// No `config` metadata, or it does not load.
     BadConfig,
-    /// No `master/inputs` messages (a `teleop sim` recording, or one made
-    /// before replay existed).
+    /// No loop's inputs (a `teleop sim` recording, or one made before
+    /// replay existed).
     NoInputs,
-    /// A `master/inputs` message does not parse.
+    /// An inputs message does not parse.
     BadInput,
     /// The recorder missed samples (sequence gaps).
     Gaps,
@@ -37,9 +37,9 @@ impl ReplayFailure {
             Self::NotMcap => "not an MCAP file (or damaged)",
             Self::BadConfig => "no usable `config` metadata",
             Self::NoInputs => {
-                "no `master/inputs` messages (not a `teleop run --mcap` recording, or one made before replay)"
+                "no `master/inputs`, `vp/inputs` or `flight/inputs` messages (not a `teleop run --mcap` recording, or one made before replay)"
             }
-            Self::BadInput => "bad `master/inputs` message",
+            Self::BadInput => "bad inputs message",
             Self::Gaps => "the recording has gaps, replay needs every tick",
         }
     }
@@ -68,88 +68,78 @@ impl core::fmt::Display for ReplayError {
 
 impl std::error::Error for ReplayError {}
 
-/// The first tick whose state differs.
+/// The first tick whose output differs.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Mismatch {
-    /// The tick's sequence number (`master/inputs` and `master/state`).
+    /// The tick's sequence number (its inputs' and its output's).
     pub seq: u64,
-    /// The recorded `master/state` JSON.
+    /// The recorded output JSON.
     pub recorded: String,
     /// The replayed one.
     pub replayed: String,
 }
 
-/// What a replay found.
+/// What the replay of one loop found.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct ReplayOutcome {
+pub struct LoopReplay {
+    /// The loop (`master`, `virtual point`, `flight`).
+    pub name: &'static str,
+    /// Its inputs' topic.
+    pub inputs: &'static str,
+    /// The output topic compared.
+    pub output: &'static str,
     /// Ticks replayed (inputs fed).
     pub ticks: u64,
-    /// `master/state` messages in the recording.
+    /// Output messages in the recording.
     pub recorded: u64,
-    /// Recorded states compared.
+    /// Recorded outputs compared.
     pub compared: u64,
     /// Of those, byte-identical.
     pub identical: u64,
-    /// The first difference, if any (replay stops there).
+    /// The first difference, if any (this loop's replay stops there).
     pub first_mismatch: Option<Mismatch>,
 }
 
-/// One recorded tick's inputs, decoded exactly.
-struct Input {
-    seq: u64,
-    t: f64,
-    dt: f64,
-    t0: f64,
-    force_limit: f64,
-    reading: Option<HapticReading>,
-    packets: [Feedback; MASTER_MAX_PACKETS],
-    n: usize,
+impl LoopReplay {
+    /// Every recorded output was reproduced.
+    pub fn identical(&self) -> bool {
+        self.first_mismatch.is_none() && self.identical == self.recorded
+    }
 }
 
-fn parse_input(text: &str) -> Option<Input> {
-    let tk = tokens(text)?;
-    let one = |k: &str| -> Option<f64> { f64_of(tk.get(k)?.first()?) };
-    let int = |k: &str, i: usize| -> Option<u64> { tk.get(k)?.get(i)?.parse().ok() };
-    let three = |k: &str, at: usize| -> Option<[f64; 3]> {
-        let v = tk.get(k)?;
-        Some([
-            f64_of(v.get(at)?)?,
-            f64_of(v.get(at + 1)?)?,
-            f64_of(v.get(at + 2)?)?,
-        ])
-    };
-    let n = usize::try_from(int("n_packets", 0)?).ok()?;
-    if n > MASTER_MAX_PACKETS {
-        return None;
-    }
-    let mut packets = [Feedback::default(); MASTER_MAX_PACKETS];
-    for (i, p) in packets.iter_mut().enumerate().take(n) {
-        *p = Feedback {
-            seq: int("packet_seq", i)?,
-            sample: three("packet_sample", 3 * i)?,
-        };
-    }
-    let reading = (int("reading_ok", 0)? != 0)
-        .then(|| {
-            Some(HapticReading {
-                t: one("reading_t")?,
-                position: v3(&three("position", 0)?),
-                velocity: v3(&three("velocity", 0)?),
-                buttons: u32::try_from(int("buttons", 0)?).ok()?,
-            })
-        })
-        .map_or(Some(None), |r| r.map(Some))?;
-    Some(Input {
-        seq: int("header", 0)?,
-        t: one("t")?,
-        dt: one("dt")?,
-        t0: one("t0")?,
-        force_limit: one("force_limit")?,
-        reading,
-        packets,
-        n,
-    })
+/// What a replay found, per loop whose inputs were recorded.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReplayOutcome {
+    /// The loops replayed, in the order master, virtual point, flight.
+    pub loops: Vec<LoopReplay>,
+    /// The loops whose inputs the recording does not hold (`[name,
+    /// topic]`), e.g. a master-only process's recording.
+    pub not_recorded: Vec<[&'static str; 2]>,
 }
+
+/// A loop that can be replayed: its topics, how one recorded inputs
+/// message reads back, and its core, built from the run's config and the
+/// first tick's inputs, stepped by one tick's inputs to the output
+/// message as the recorder serialises it.
+pub trait Replayed: Sized {
+    /// The loop's name.
+    const NAME: &'static str;
+    /// Its inputs' topic.
+    const INPUTS: &'static str;
+    /// The output topic replay compares.
+    const OUTPUT: &'static str;
+    /// One tick's inputs.
+    type Input;
+    /// A recorded inputs message, exactly (`None`: malformed).
+    fn parse(f: &Fields<'_>) -> Option<Self::Input>;
+    /// The core, as the loop built it.
+    fn build(cfg: &RunConfig, first: &Self::Input) -> Result<Self, String>;
+    /// One tick: its output message (JSON bytes) numbered `seq`.
+    fn step(&mut self, seq: u64, input: &Self::Input) -> Vec<u8>;
+}
+
+/// Each channel's messages in order.
+type Messages = BTreeMap<String, Vec<Vec<u8>>>;
 
 /// Sequence gaps of `seqs` (expected `1, 2, 3...`), as `a..=b` ranges,
 /// at most 5 named.
@@ -169,9 +159,107 @@ fn gaps(seqs: impl Iterator<Item = u64>) -> Vec<String> {
     out
 }
 
-/// Replay `path`'s master loop: every recorded tick through a fresh
-/// [`MasterCore`], each produced `master/state` compared byte for byte
-/// with the recorded one.
+fn seq_of(data: &[u8]) -> u64 {
+    std::str::from_utf8(data)
+        .ok()
+        .and_then(Fields::parse)
+        .and_then(|f| f.seq())
+        .unwrap_or(0)
+}
+
+/// Replay loop `R` from `msgs`, or `None` if its inputs were not recorded.
+fn replay_loop<R: Replayed>(
+    msgs: &Messages,
+    cfg: &RunConfig,
+    err: &dyn Fn(ReplayFailure, String) -> ReplayError,
+) -> Result<Option<LoopReplay>, ReplayError> {
+    let Some(raw) = msgs.get(R::INPUTS) else {
+        return Ok(None);
+    };
+    let mut inputs = Vec::with_capacity(raw.len());
+    for (i, data) in raw.iter().enumerate() {
+        let text = std::str::from_utf8(data).unwrap_or("");
+        let parsed = Fields::parse(text).and_then(|f| Some((f.seq()?, R::parse(&f)?)));
+        let Some(p) = parsed else {
+            let shown: String = text.chars().take(120).collect();
+            return Err(err(
+                ReplayFailure::BadInput,
+                format!("{} #{i}: `{shown}`", R::INPUTS),
+            ));
+        };
+        inputs.push(p);
+    }
+    let empty = Vec::new();
+    let outputs = msgs.get(R::OUTPUT).unwrap_or(&empty);
+    let recorded: BTreeMap<u64, &Vec<u8>> = outputs.iter().map(|d| (seq_of(d), d)).collect();
+    let g_in = gaps(inputs.iter().map(|(s, _)| *s));
+    let g_out = gaps(outputs.iter().map(|d| seq_of(d)));
+    if !g_in.is_empty() || !g_out.is_empty() {
+        return Err(err(
+            ReplayFailure::Gaps,
+            format!(
+                "{} missing [{}], {} missing [{}]",
+                R::INPUTS,
+                g_in.join(", "),
+                R::OUTPUT,
+                g_out.join(", ")
+            ),
+        ));
+    }
+    let mut out = LoopReplay {
+        name: R::NAME,
+        inputs: R::INPUTS,
+        output: R::OUTPUT,
+        ticks: 0,
+        recorded: recorded.len() as u64,
+        compared: 0,
+        identical: 0,
+        first_mismatch: None,
+    };
+    let Some((_, first)) = inputs.first() else {
+        return Ok(Some(out));
+    };
+    let mut core = R::build(cfg, first)
+        .map_err(|e| err(ReplayFailure::BadConfig, format!("{}: {e}", R::NAME)))?;
+    for (seq, i) in &inputs {
+        let mine = core.step(*seq, i);
+        out.ticks += 1;
+        let Some(rec) = recorded.get(seq) else {
+            continue;
+        };
+        out.compared += 1;
+        if &&mine == rec {
+            out.identical += 1;
+        } else {
+            out.first_mismatch = Some(Mismatch {
+                seq: *seq,
+                recorded: String::from_utf8_lossy(rec).into_owned(),
+                replayed: String::from_utf8_lossy(&mine).into_owned(),
+            });
+            break;
+        }
+    }
+    Ok(Some(out))
+}
+
+/// [`replay_loop`] into `out`: the loop's result, or its name among
+/// those not recorded.
+fn add<R: Replayed>(
+    out: &mut ReplayOutcome,
+    msgs: &Messages,
+    cfg: &RunConfig,
+    err: &dyn Fn(ReplayFailure, String) -> ReplayError,
+) -> Result<(), ReplayError> {
+    match replay_loop::<R>(msgs, cfg, err)? {
+        Some(l) => out.loops.push(l),
+        None => out.not_recorded.push([R::NAME, R::INPUTS]),
+    }
+    Ok(())
+}
+
+/// Replay `path`: every loop whose inputs it holds through a fresh core
+/// (see [`Replayed`]), each produced output compared byte for byte with
+/// the recorded one.
 pub fn replay(path: &Path) -> Result<ReplayOutcome, ReplayError> {
     let err = |failure, cause: String| ReplayError {
         path: path.to_owned(),
@@ -193,90 +281,28 @@ pub fn replay(path: &Path) -> Result<ReplayOutcome, ReplayError> {
     }
     let stream = ::mcap::MessageStream::new(&bytes)
         .map_err(|e| err(ReplayFailure::NotMcap, e.to_string()))?;
-    let mut inputs = Vec::new();
-    let mut states: BTreeMap<u64, Vec<u8>> = BTreeMap::new();
-    let mut state_seqs = Vec::new();
+    let mut msgs = Messages::new();
     for m in stream {
         let m = m.map_err(|e| err(ReplayFailure::NotMcap, e.to_string()))?;
-        let text = std::str::from_utf8(&m.data).unwrap_or("");
-        if m.channel.topic == streams::MASTER_INPUTS.name {
-            let i = parse_input(text).ok_or_else(|| {
-                let shown: String = text.chars().take(120).collect();
-                err(
-                    ReplayFailure::BadInput,
-                    format!("message {}: `{shown}`", m.sequence),
-                )
-            })?;
-            inputs.push(i);
-        } else if m.channel.topic == MasterState::TOPIC {
-            let seq = tokens(text)
-                .and_then(|t| t.get("header")?.first()?.parse().ok())
-                .unwrap_or(0);
-            state_seqs.push(seq);
-            states.insert(seq, m.data.into_owned());
-        }
+        msgs.entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.data.into_owned());
     }
-    if inputs.is_empty() {
+    let any = [MasterReplay::INPUTS, VpReplay::INPUTS, FlightReplay::INPUTS]
+        .iter()
+        .any(|t| msgs.contains_key(*t));
+    if !any {
         return Err(err(ReplayFailure::NoInputs, String::new()));
-    }
-    let g_in = gaps(inputs.iter().map(|i| i.seq));
-    let g_st = gaps(state_seqs.iter().copied());
-    if !g_in.is_empty() || !g_st.is_empty() {
-        return Err(err(
-            ReplayFailure::Gaps,
-            format!(
-                "{} missing [{}], {} missing [{}]",
-                streams::MASTER_INPUTS.name,
-                g_in.join(", "),
-                MasterState::TOPIC,
-                g_st.join(", ")
-            ),
-        ));
     }
     let toml = toml.ok_or_else(|| err(ReplayFailure::BadConfig, String::new()))?;
     let cfg =
         RunConfig::load(Some(&toml)).map_err(|e| err(ReplayFailure::BadConfig, e.to_string()))?;
-    let s = &cfg.scenario;
-    let first = &inputs[0];
-    let mut core = MasterCore::new(
-        s.master,
-        s.watchdog,
-        s.link.master_to_slave.send_period,
-        first.force_limit,
-        first.t0,
-    )
-    .map_err(|e| err(ReplayFailure::BadConfig, e.to_string()))?;
     let mut out = ReplayOutcome {
-        ticks: 0,
-        recorded: states.len() as u64,
-        compared: 0,
-        identical: 0,
-        first_mismatch: None,
+        loops: Vec::new(),
+        not_recorded: Vec::new(),
     };
-    for i in &inputs {
-        let tick = core.tick(i.t, i.dt, i.reading.as_ref(), &i.packets[..i.n]);
-        out.ticks += 1;
-        let mut state = tick.state;
-        state.header = Header {
-            seq: i.seq,
-            t_ns: nanos(i.t),
-        };
-        let Some(rec) = states.get(&i.seq) else {
-            continue;
-        };
-        // As the recorder's sink serialises it.
-        let mine = serde_json::to_vec(&state.to_json()).unwrap_or_default();
-        out.compared += 1;
-        if &mine == rec {
-            out.identical += 1;
-        } else {
-            out.first_mismatch = Some(Mismatch {
-                seq: i.seq,
-                recorded: String::from_utf8_lossy(rec).into_owned(),
-                replayed: String::from_utf8_lossy(&mine).into_owned(),
-            });
-            break;
-        }
-    }
+    add::<MasterReplay>(&mut out, &msgs, &cfg, &err)?;
+    add::<VpReplay>(&mut out, &msgs, &cfg, &err)?;
+    add::<FlightReplay>(&mut out, &msgs, &cfg, &err)?;
     Ok(out)
 }

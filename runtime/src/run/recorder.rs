@@ -16,7 +16,8 @@ use teleop_sim::scenario::uav::teleop::{COLUMNS, Config, Tally, clearance};
 use teleop_sim::summary::PacketCounts;
 use teleop_sim::trace::Trace;
 use teleop_topics::{
-    HapticState, LoopDiag, MasterInputs, MasterState, Node, OpenError, UavTruth, VpState, streams,
+    FlightInputs, HapticState, LoopDiag, MasterInputs, MasterState, Node, OpenError,
+    UavEstimateSample, UavTruth, VpInputs, VpState, streams,
 };
 
 use crate::loops::{secs, v3};
@@ -58,6 +59,9 @@ struct Ports {
     inputs: teleop_topics::Subscriber<MasterInputs>,
     truth: teleop_topics::Subscriber<UavTruth>,
     vp: teleop_topics::Subscriber<VpState>,
+    vp_inputs: teleop_topics::Subscriber<VpInputs>,
+    estimate: teleop_topics::Subscriber<UavEstimateSample>,
+    flight_inputs: teleop_topics::Subscriber<FlightInputs>,
     diag: teleop_topics::Subscriber<LoopDiag>,
     wake: teleop_topics::WakeListener,
 }
@@ -69,6 +73,9 @@ fn open(node: &Node) -> Result<Ports, OpenError> {
         inputs: node.subscriber(&streams::MASTER_INPUTS)?,
         truth: node.subscriber(&streams::UAV_TRUTH)?,
         vp: node.subscriber(&streams::VP_STATE)?,
+        vp_inputs: node.subscriber(&streams::VP_INPUTS)?,
+        estimate: node.subscriber(&streams::UAV_ESTIMATE)?,
+        flight_inputs: node.subscriber(&streams::FLIGHT_INPUTS)?,
         diag: node.subscriber(&streams::DIAG_LOOPS)?,
         wake: node.wake_listener(streams::VP_STATE.name)?,
     })
@@ -139,6 +146,9 @@ pub fn record(
         (streams::MASTER_INPUTS.name, p.inputs.stats().gaps),
         (streams::UAV_TRUTH.name, p.truth.stats().gaps),
         (streams::VP_STATE.name, p.vp.stats().gaps),
+        (streams::VP_INPUTS.name, p.vp_inputs.stats().gaps),
+        (streams::UAV_ESTIMATE.name, p.estimate.stats().gaps),
+        (streams::FLIGHT_INPUTS.name, p.flight_inputs.stats().gaps),
     ]);
     let stats = [
         p.haptic.stats(),
@@ -146,6 +156,9 @@ pub fn record(
         p.inputs.stats(),
         p.truth.stats(),
         p.vp.stats(),
+        p.vp_inputs.stats(),
+        p.estimate.stats(),
+        p.flight_inputs.stats(),
     ];
     let out_of_order = stats.iter().map(|s| s.out_of_order).sum();
     let restarts = stats.iter().map(|s| s.restarts).sum();
@@ -234,6 +247,15 @@ impl Recorder<'_> {
         while let Ok(Some(d)) = p.diag.receive() {
             self.log(&d);
             self.diag.insert(d.name.as_str().to_owned(), d);
+        }
+        while let Ok(Some(i)) = p.vp_inputs.receive() {
+            self.log(&i);
+        }
+        while let Ok(Some(i)) = p.flight_inputs.receive() {
+            self.log(&i);
+        }
+        while let Ok(Some(e)) = p.estimate.receive() {
+            self.log(&e);
         }
         while let Ok(Some(v)) = p.vp.receive() {
             self.log(&v);

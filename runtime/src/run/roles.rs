@@ -11,7 +11,7 @@ use teleop_topics::{Node, streams};
 use super::thread::RtLoop;
 use crate::config::RunConfig;
 use crate::link::{LinkReceiver, ReceiverCounts};
-use crate::loops::flight::{FlightCounts, FlightLoop};
+use crate::loops::flight::{FlightCounts, FlightLoop, FlightPorts};
 use crate::loops::master::{MasterCounts, MasterLoop, MasterOutputs};
 use crate::loops::plant::{PlantCounts, PlantLoop};
 use crate::loops::virtual_point::{VpCounts, VpLoop, VpPorts, VpSettings};
@@ -169,6 +169,9 @@ pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<V
             state_out: node
                 .publisher(&streams::VP_STATE)
                 .map_err(e("virtual point"))?,
+            inputs_out: node
+                .publisher(&streams::VP_INPUTS)
+                .map_err(e("virtual point"))?,
             wake: node
                 .wake(streams::VP_STATE.name)
                 .map_err(e("virtual point"))?,
@@ -237,9 +240,15 @@ pub fn flight(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<Flight, 
             uav,
             mocap,
             UAV_BODY,
-            node.subscriber(&streams::VP_STATE).map_err(e("flight"))?,
-            node.publisher(&streams::UAV_ESTIMATE)
-                .map_err(e("flight"))?,
+            FlightPorts {
+                vp_in: node.subscriber(&streams::VP_STATE).map_err(e("flight"))?,
+                estimate_out: node
+                    .publisher(&streams::UAV_ESTIMATE)
+                    .map_err(e("flight"))?,
+                inputs_out: node
+                    .publisher(&streams::FLIGHT_INPUTS)
+                    .map_err(e("flight"))?,
+            },
             Vector3::from(s.start),
             t0,
         )

@@ -1,0 +1,257 @@
+//! The virtual-environment loop's tick as a pure function of its state and
+//! inputs (Drake style): [`VpCore::tick`] takes the clock, the flight
+//! loop's estimate as read and the `q(k)` packets the link delivered, and
+//! returns the feedback sends and the `vp/state` sample.
+//! [`VpLoop`](super::virtual_point::VpLoop) calls it with what its topics
+//! gave; `teleop replay` calls it with what a recording holds, so both
+//! run the very same code.
+//!
+//! The order of operations is the simulator's slave tick: receptions
+//! through the sequence gate, the link watchdog (hold, land, deliberate
+//! re-engage), the virtual point (4.25)-(4.28), the feedback `y` (4.35).
+
+use nalgebra::Vector3;
+use teleop_control::pspm::SequenceGate;
+use teleop_control::uav::DesiredTrajectory;
+use teleop_control::virtual_point::{VirtualPoint, VirtualPointParams, VpOutput};
+use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
+use teleop_sim::channel::SendTimer;
+use teleop_sim::scenario::uav::teleop::link_state_code;
+use teleop_topics::{DownSample, UavEstimateSample, VpState, all_finite, flags};
+
+use super::{arr, due_sends, nanos, secs, v3};
+
+/// An estimate older than this is no estimate: the virtual point stops
+/// (the slave's safe state) until a fresh one arrives \[s\].
+pub const ESTIMATE_TIMEOUT: f64 = 0.5;
+
+/// A `q(k)` packet as the virtual point uses it (decoded and checked by
+/// the link's receiver).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct UpPacket {
+    /// Sequence number (the gate's).
+    pub seq: u64,
+    /// Device-reading time of the sample \[ns\].
+    pub origin_t_ns: u64,
+    /// The master's position `q(k)` \[m\]; finite.
+    pub sample: [f64; 3],
+    /// The packet's flags ([`flags::REENGAGE`], ...).
+    pub flags: u32,
+}
+
+/// The parameters of a [`VpCore`] (sections of the run's config).
+#[derive(Debug, Clone, Copy)]
+pub struct VpSettings {
+    /// Virtual point and obstacles.
+    pub virtual_point: VirtualPointParams,
+    /// Link watchdog.
+    pub watchdog: WatchdogParams,
+    /// Start position (NED) \[m\].
+    pub start: Vector3<f64>,
+    /// Loop period \[s\].
+    pub period: f64,
+    /// Feedback send period \[s\].
+    pub send_period: f64,
+    /// Descent speed when landing \[m/s\].
+    pub landing_speed: f64,
+    /// Ground altitude `z` (NED) \[m\].
+    pub ground_z: f64,
+}
+
+/// What the core counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct VpCoreCounts {
+    /// `q(k)` packets given to the core.
+    pub received: u64,
+    /// Accepted by the sequence gate.
+    pub accepted: u64,
+    /// Refused by the gate (stale, duplicate).
+    pub rejected: u64,
+    /// Ticks without a valid, fresh UAV estimate (virtual point stopped).
+    pub bad_inputs: u64,
+}
+
+/// What one tick produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VpTick {
+    /// How many feedback packets to send this tick (each is `down`).
+    pub sends: u64,
+    /// The feedback packet `y(k)` (header left to the publisher).
+    pub down: DownSample,
+    /// The state to publish (header left to the publisher).
+    pub state: VpState,
+}
+
+/// The slave's gate, watchdog, virtual point and send timer, stepped by
+/// [`tick`](Self::tick).
+pub struct VpCore {
+    gate: SequenceGate,
+    watchdog: LinkWatchdog,
+    vp: VirtualPoint,
+    timer: SendTimer,
+    dt: f64,
+    landing_speed: f64,
+    ground_z: f64,
+    q_k: Vector3<f64>,
+    q_origin_t_ns: u64,
+    out: VpOutput,
+    desired: DesiredTrajectory,
+    landing_z: Option<f64>,
+    state: LinkState,
+    feedback: Vector3<f64>,
+    estimate: Option<(f64, Vector3<f64>, Vector3<f64>)>,
+    counts: VpCoreCounts,
+}
+
+impl VpCore {
+    /// The core with settings `s`, started at `t0` (seconds).
+    pub fn new(s: &VpSettings, t0: f64) -> Result<Self, teleop_control::ParamError> {
+        let vp = VirtualPoint::new(s.virtual_point, s.start)?;
+        let out = *vp.output();
+        Ok(Self {
+            gate: SequenceGate::new(),
+            watchdog: LinkWatchdog::new(s.watchdog, t0)?,
+            timer: SendTimer::from_secs(s.send_period)?.with_phase(nanos(t0)),
+            vp,
+            dt: s.period,
+            landing_speed: s.landing_speed,
+            ground_z: s.ground_z,
+            q_k: Vector3::zeros(),
+            q_origin_t_ns: 0,
+            out,
+            desired: DesiredTrajectory::hold(s.start),
+            landing_z: None,
+            state: LinkState::Engaged,
+            feedback: Vector3::zeros(),
+            estimate: None,
+            counts: VpCoreCounts::default(),
+        })
+    }
+
+    /// One tick at `t`: `estimate` is the `uav/estimate` sample read this
+    /// tick (`None`: nothing new, the last is kept), `packets` the `q(k)`
+    /// receptions in arrival order. An invalid or non-finite estimate, or
+    /// one older than [`ESTIMATE_TIMEOUT`], stops the virtual point (safe
+    /// state). Allocation-free.
+    pub fn tick(
+        &mut self,
+        t: f64,
+        estimate: Option<&UavEstimateSample>,
+        packets: &[UpPacket],
+    ) -> VpTick {
+        self.read_estimate(t, estimate);
+        for p in packets {
+            self.counts.received += 1;
+            if self.gate.accept(p.seq).is_ok() {
+                self.counts.accepted += 1;
+                self.q_k = v3(&p.sample);
+                self.q_origin_t_ns = p.origin_t_ns;
+                self.watchdog.packet(t, p.flags & flags::REENGAGE != 0);
+            } else {
+                self.counts.rejected += 1;
+            }
+        }
+        let state = self.watchdog.update(t);
+        let fresh = self.estimate.filter(|(te, ..)| t - te <= ESTIMATE_TIMEOUT);
+        if fresh.is_none() && self.estimate.is_some() {
+            // Stale (the flight loop stopped publishing): safe state.
+            self.counts.bad_inputs += 1;
+        }
+        match state {
+            LinkState::Engaged if fresh.is_some() => {
+                if self.state != LinkState::Engaged || self.vp.is_stopped() {
+                    // Coming back: restart the virtual point where the
+                    // UAV is, so it does not jump.
+                    if let Some((_, p, _)) = fresh {
+                        let _ = self.vp.reset(p);
+                    }
+                    self.vp.resume();
+                    self.landing_z = None;
+                }
+                self.out = self.vp.step(self.dt, &self.q_k);
+                self.desired = self.out.trajectory();
+            }
+            LinkState::Engaged | LinkState::Holding | LinkState::AwaitingReengage => {
+                if self.landing_z.is_none() {
+                    self.vp.stop();
+                    self.out = self.vp.step(self.dt, &self.q_k);
+                    self.desired = self.out.trajectory();
+                }
+            }
+            LinkState::Landing => self.land(),
+        }
+        self.state = state;
+        let velocity = fresh.map_or_else(Vector3::zeros, |(_, _, v)| v);
+        self.feedback = self.vp.feedback(&velocity);
+        VpTick {
+            sends: due_sends(&mut self.timer, t, 4),
+            down: DownSample {
+                y: arr(&self.feedback),
+                ..Default::default()
+            },
+            state: self.state_sample(),
+        }
+    }
+
+    fn read_estimate(&mut self, t: f64, estimate: Option<&UavEstimateSample>) {
+        match estimate {
+            Some(e) if e.valid != 0 && all_finite(&e.position) && all_finite(&e.velocity) => {
+                let te = secs(e.header.t_ns).min(t);
+                self.estimate = Some((te, v3(&e.position), v3(&e.velocity)));
+            }
+            // No frame yet (start-up, or the estimator lost the vehicle).
+            Some(e) if e.valid == 0 => self.estimate = None,
+            Some(_) => {
+                self.counts.bad_inputs += 1;
+                self.estimate = None;
+            }
+            None => {}
+        }
+    }
+
+    fn land(&mut self) {
+        self.vp.halt();
+        let z = self.landing_z.get_or_insert(self.desired.x.z);
+        *z = (*z + self.landing_speed * self.dt).min(self.ground_z);
+        let z = *z;
+        let x = self.desired.x;
+        self.desired = DesiredTrajectory::hold(Vector3::new(x.x, x.y, z));
+        self.desired.v.z = if z < self.ground_z {
+            self.landing_speed
+        } else {
+            0.0
+        };
+    }
+
+    fn state_sample(&self) -> VpState {
+        let d = &self.desired;
+        VpState {
+            x: arr(&d.x),
+            v: arr(&d.v),
+            a: arr(&d.a),
+            j: arr(&d.j),
+            p: arr(&self.out.p),
+            p_dot: arr(&self.out.p_dot),
+            gradient: arr(&self.out.gradient),
+            feedback: arr(&self.feedback),
+            link_state: link_state_code(self.state) as u32,
+            landed: u32::from(self.landing_z.is_some_and(|z| z >= self.ground_z)),
+            up_received: self.counts.received,
+            up_accepted: self.counts.accepted,
+            up_rejected: self.counts.rejected,
+            bad_inputs: self.counts.bad_inputs,
+            origin_t_ns: self.q_origin_t_ns,
+            ..Default::default()
+        }
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> VpCoreCounts {
+        self.counts
+    }
+
+    /// The watchdog (trips, state).
+    pub fn watchdog(&self) -> &LinkWatchdog {
+        &self.watchdog
+    }
+}

@@ -1,0 +1,103 @@
+//! The flight loop replayed: `flight/inputs` through [`FlightCore`],
+//! compared on `uav/estimate` (which carries the command).
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use teleop_topics::{FLIGHT_MAX_FRAMES, Header, UavEstimateSample, VpState, mocap_end, streams};
+
+use super::json_tokens::Fields;
+use super::rt::Replayed;
+use crate::config::RunConfig;
+use crate::loops::flight_core::{FlightCore, MocapEnd, MocapFrame};
+use crate::loops::{nanos, v3};
+use crate::record::json::JsonMessage;
+
+/// One recorded flight tick's inputs, read back exactly.
+pub struct FlightInput {
+    t: f64,
+    dt: f64,
+    t0: f64,
+    frames: Vec<MocapFrame>,
+    end: MocapEnd,
+    desired: Option<VpState>,
+}
+
+/// [`FlightCore`] as `teleop replay` steps it.
+pub struct FlightReplay(FlightCore);
+
+impl Replayed for FlightReplay {
+    const NAME: &'static str = "flight";
+    const INPUTS: &'static str = streams::FLIGHT_INPUTS.name;
+    const OUTPUT: &'static str = UavEstimateSample::TOPIC;
+    type Input = FlightInput;
+
+    fn parse(f: &Fields<'_>) -> Option<FlightInput> {
+        let n = usize::try_from(f.u32("n_frames")?).ok()?;
+        if n > FLIGHT_MAX_FRAMES {
+            return None;
+        }
+        let frames = (0..n)
+            .map(|i| {
+                let m: [f64; 9] = f.f64s("frame_attitude", 9 * i)?;
+                Some(MocapFrame {
+                    t: f.f64_at("frame_t", i)?,
+                    position: v3(&f.f64s("frame_position", 3 * i)?),
+                    attitude: Rotation3::from_matrix_unchecked(Matrix3::from_column_slice(&m)),
+                })
+            })
+            .collect::<Option<Vec<_>>>()?;
+        let end = match f.u32("mocap_end")? {
+            mocap_end::NONE => MocapEnd::Drained,
+            mocap_end::TIMEOUT => MocapEnd::Timeout,
+            mocap_end::REFUSED => MocapEnd::Refused,
+            _ => return None,
+        };
+        // The fields of the sample the core reads; the rest stay zero.
+        let desired = if f.u32("desired_read")? != 0 {
+            Some(VpState {
+                header: Header {
+                    seq: 0,
+                    t_ns: f.u64("desired_t_ns")?,
+                },
+                x: f.f64s("desired", 0)?,
+                v: f.f64s("desired", 3)?,
+                a: f.f64s("desired", 6)?,
+                j: f.f64s("desired", 9)?,
+                landed: f.u32("desired_landed")?,
+                origin_t_ns: f.u64("desired_origin_t_ns")?,
+                ..Default::default()
+            })
+        } else {
+            None
+        };
+        Some(FlightInput {
+            t: f.f64("t")?,
+            dt: f.f64("dt")?,
+            t0: f.f64("t0")?,
+            frames,
+            end,
+            desired,
+        })
+    }
+
+    fn build(cfg: &RunConfig, first: &FlightInput) -> Result<Self, String> {
+        let s = &cfg.scenario;
+        FlightCore::new(
+            s.backstepping,
+            s.estimator,
+            Vector3::from(s.start),
+            first.t0,
+        )
+        .map(Self)
+        .map_err(|e| e.to_string())
+    }
+
+    fn step(&mut self, seq: u64, i: &FlightInput) -> Vec<u8> {
+        let tick = self.0.tick(i.t, i.dt, &i.frames, i.end, i.desired.as_ref());
+        let mut estimate = tick.estimate;
+        estimate.header = Header {
+            seq,
+            t_ns: nanos(i.t),
+        };
+        serde_json::to_vec(&estimate.to_json()).unwrap_or_default()
+    }
+}
