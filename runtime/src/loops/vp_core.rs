@@ -58,6 +58,21 @@ pub struct VpSettings {
     pub ground_z: f64,
 }
 
+impl VpSettings {
+    /// The settings of a run's scenario `s`.
+    pub fn of(s: &teleop_sim::scenario::uav::teleop::Config) -> Self {
+        Self {
+            virtual_point: s.virtual_point,
+            watchdog: s.watchdog,
+            start: Vector3::from(s.start),
+            period: s.loops.virtual_point,
+            send_period: s.link.slave_to_master.send_period,
+            landing_speed: s.checks.landing_speed,
+            ground_z: s.quadrotor.ground_z,
+        }
+    }
+}
+
 /// What the core counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct VpCoreCounts {

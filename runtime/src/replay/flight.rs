@@ -5,10 +5,10 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 use teleop_topics::{FLIGHT_MAX_FRAMES, Header, UavEstimateSample, VpState, mocap_end, streams};
 
 use super::json_tokens::Fields;
-use super::rt::Replayed;
+use super::rt::{Replayed, as_recorded};
 use crate::config::RunConfig;
 use crate::loops::flight_core::{FlightCore, MocapEnd, MocapFrame};
-use crate::loops::{nanos, v3};
+use crate::loops::v3;
 use crate::record::json::JsonMessage;
 
 /// One recorded flight tick's inputs, read back exactly.
@@ -93,11 +93,6 @@ impl Replayed for FlightReplay {
 
     fn step(&mut self, seq: u64, i: &FlightInput) -> Vec<u8> {
         let tick = self.0.tick(i.t, i.dt, &i.frames, i.end, i.desired.as_ref());
-        let mut estimate = tick.estimate;
-        estimate.header = Header {
-            seq,
-            t_ns: nanos(i.t),
-        };
-        serde_json::to_vec(&estimate.to_json()).unwrap_or_default()
+        as_recorded(tick.estimate, seq, i.t)
     }
 }

@@ -2,13 +2,13 @@
 //! compared on `master/state`.
 
 use teleop_drivers::traits::HapticReading;
-use teleop_topics::{Header, MASTER_MAX_PACKETS, MasterState, streams};
+use teleop_topics::{MASTER_MAX_PACKETS, MasterState, streams};
 
 use super::json_tokens::Fields;
-use super::rt::Replayed;
+use super::rt::{Replayed, as_recorded};
 use crate::config::RunConfig;
 use crate::loops::master_core::{Feedback, MasterCore};
-use crate::loops::{nanos, v3};
+use crate::loops::v3;
 use crate::record::json::JsonMessage;
 
 /// One recorded master tick's inputs, read back exactly.
@@ -81,12 +81,6 @@ impl Replayed for MasterReplay {
         let tick = self
             .0
             .tick(i.t, i.dt, i.reading.as_ref(), &i.packets[..i.n]);
-        let mut state = tick.state;
-        state.header = Header {
-            seq,
-            t_ns: nanos(i.t),
-        };
-        // As the recorder's sink serialises it.
-        serde_json::to_vec(&state.to_json()).unwrap_or_default()
+        as_recorded(tick.state, seq, i.t)
     }
 }

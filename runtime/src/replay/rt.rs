@@ -10,7 +10,11 @@ use super::flight::FlightReplay;
 use super::json_tokens::Fields;
 use super::master::MasterReplay;
 use super::virtual_point::VpReplay;
+use teleop_topics::{Header, Stamped};
+
 use crate::config::RunConfig;
+use crate::loops::nanos;
+use crate::record::json::JsonMessage;
 
 /// Why a recording cannot be replayed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -136,6 +140,16 @@ pub trait Replayed: Sized {
     fn build(cfg: &RunConfig, first: &Self::Input) -> Result<Self, String>;
     /// One tick: its output message (JSON bytes) numbered `seq`.
     fn step(&mut self, seq: u64, input: &Self::Input) -> Vec<u8>;
+}
+
+/// `sample` stamped as the loop's publisher stamps it at tick `seq`,
+/// time `t` (seconds), and serialised as the recorder's sink writes it.
+pub fn as_recorded<T: JsonMessage + Stamped>(mut sample: T, seq: u64, t: f64) -> Vec<u8> {
+    *sample.header_mut() = Header {
+        seq,
+        t_ns: nanos(t),
+    };
+    serde_json::to_vec(&sample.to_json()).unwrap_or_default()
 }
 
 /// Each channel's messages in order.

@@ -1,13 +1,11 @@
 //! The virtual-environment loop replayed: `vp/inputs` through
 //! [`VpCore`], compared on `vp/state`.
 
-use nalgebra::Vector3;
 use teleop_topics::{Header, UavEstimateSample, VP_MAX_PACKETS, VpState, streams};
 
 use super::json_tokens::Fields;
-use super::rt::Replayed;
+use super::rt::{Replayed, as_recorded};
 use crate::config::RunConfig;
-use crate::loops::nanos;
 use crate::loops::vp_core::{UpPacket, VpCore, VpSettings};
 use crate::record::json::JsonMessage;
 
@@ -68,28 +66,13 @@ impl Replayed for VpReplay {
     }
 
     fn build(cfg: &RunConfig, first: &VpInput) -> Result<Self, String> {
-        let s = &cfg.scenario;
-        let settings = VpSettings {
-            virtual_point: s.virtual_point,
-            watchdog: s.watchdog,
-            start: Vector3::from(s.start),
-            period: s.loops.virtual_point,
-            send_period: s.link.slave_to_master.send_period,
-            landing_speed: s.checks.landing_speed,
-            ground_z: s.quadrotor.ground_z,
-        };
-        VpCore::new(&settings, first.t0)
+        VpCore::new(&VpSettings::of(&cfg.scenario), first.t0)
             .map(Self)
             .map_err(|e| e.to_string())
     }
 
     fn step(&mut self, seq: u64, i: &VpInput) -> Vec<u8> {
         let tick = self.0.tick(i.t, i.estimate.as_ref(), &i.packets[..i.n]);
-        let mut state = tick.state;
-        state.header = Header {
-            seq,
-            t_ns: nanos(i.t),
-        };
-        serde_json::to_vec(&state.to_json()).unwrap_or_default()
+        as_recorded(tick.state, seq, i.t)
     }
 }

@@ -152,7 +152,6 @@ impl RtLoop for VpLoop {
 /// Build the virtual-environment loop.
 pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<VpLoop, String> {
     move |node, t0| {
-        let s = &cfg.scenario;
         let ports = VpPorts {
             up: LinkReceiver::new(
                 node.subscriber(&streams::SLAVE_FROM_MASTER)
@@ -176,16 +175,7 @@ pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<V
                 .wake(streams::VP_STATE.name)
                 .map_err(e("virtual point"))?,
         };
-        let settings = VpSettings {
-            virtual_point: s.virtual_point,
-            watchdog: s.watchdog,
-            start: Vector3::from(s.start),
-            period: s.loops.virtual_point,
-            send_period: s.link.slave_to_master.send_period,
-            landing_speed: s.checks.landing_speed,
-            ground_z: s.quadrotor.ground_z,
-        };
-        VpLoop::new(&settings, ports, t0).map_err(e("virtual point"))
+        VpLoop::new(&VpSettings::of(&cfg.scenario), ports, t0).map_err(e("virtual point"))
     }
 }
 
