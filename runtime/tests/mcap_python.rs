@@ -259,6 +259,10 @@ fn sim_recording_opens_with_python_mcap() {
     assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
     let r = read_with_python(&file);
     check_topic(&r, "trace", "teleop.TraceRow");
+    // The run's inputs, for replay: one message per 1 ms step.
+    check_topic(&r, "sim/inputs", "teleop.SimInputs");
+    assert_eq!(r["topics"]["sim/inputs"]["count"], 2000);
+    assert_eq!(r["metadata"]["tape"]["dt"], "0.001");
     let rows = r["topics"]["trace"]["count"].as_u64().unwrap();
     let csv = std::fs::read_to_string(dir.join("out/uav_teleop/trace.csv")).unwrap();
     assert_eq!(

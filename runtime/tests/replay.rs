@@ -79,7 +79,8 @@ fn set_first(json: &str, field: &str, value: &str) -> String {
 
 fn seq_of(json: &str) -> u64 {
     let v: serde_json::Value = serde_json::from_str(json).unwrap();
-    v["header"]["seq"].as_u64().unwrap()
+    // A `sim/inputs` message is numbered by its step.
+    v["header"]["seq"].as_u64().or(v["step"].as_u64()).unwrap()
 }
 
 /// The count `N` in `"{loop}: N ticks of ..., N/N {output} messages
@@ -279,7 +280,55 @@ fn a_sim_recording_replays_identically_and_an_altered_row_is_found() {
     let ok = replay(&file);
     let log = text(&ok);
     assert!(ok.status.success(), "{log}");
+    assert!(
+        log.contains("re-run from its 3000 steps of recorded inputs"),
+        "{log}"
+    );
     assert!(log.contains("messages and the summary identical"), "{log}");
+    eprintln!("{log}");
+
+    // The inputs are read back, not regenerated: the operator's force at
+    // step 503 nudged by 1 mN changes the run from there on, and only
+    // from there (the first differing trace row is the first at or after
+    // 0.503 s).
+    let nudged = dir.join("nudged.mcap");
+    let at = nudge(
+        &file,
+        &nudged,
+        "sim/inputs",
+        503,
+        |_: &serde_json::Value| true,
+        "human",
+    );
+    assert_eq!(at, 503);
+    let bad = replay(&nudged);
+    let log = text(&bad);
+    assert_eq!(bad.status.code(), Some(1), "{log}");
+    let rec = log
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("recorded: "))
+        .unwrap_or_else(|| panic!("{log}"));
+    let t = serde_json::from_str::<serde_json::Value>(rec).unwrap()["t"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (0.503..0.503 + 0.011).contains(&t),
+        "first difference at t = {t}: {log}"
+    );
+
+    // Inputs cut short: refused, naming the step.
+    let short = dir.join("short.mcap");
+    rewrite(&file, &short, |topic, i, json| {
+        (topic != "sim/inputs" || i < 2000).then(|| json.to_owned())
+    });
+    let bad = replay(&short);
+    let log = text(&bad);
+    assert_eq!(bad.status.code(), Some(2), "{log}");
+    assert!(
+        log.contains("the recorded inputs end before step 2000"),
+        "{log}"
+    );
+
     // One trace row's time nudged by one digit: replay names that row.
     let altered = dir.join("altered.mcap");
     rewrite(&file, &altered, |topic, i, json| {

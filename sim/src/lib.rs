@@ -14,5 +14,6 @@ pub mod rng;
 pub mod scenario;
 pub mod sensor;
 pub mod summary;
+pub mod tape;
 pub mod trace;
 pub mod world;

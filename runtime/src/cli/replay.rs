@@ -29,8 +29,12 @@ fn sim(path: &std::path::Path) -> ExitCode {
                 ExitCode::from(1)
             }
             None => {
+                let how = r.inputs_played.map_or_else(
+                    || "re-run from its config and seed".to_owned(),
+                    |n| format!("re-run from its {n} steps of recorded inputs"),
+                );
                 println!(
-                    "replay: `{}` (sim, re-run from its config and seed): {} messages and the summary identical",
+                    "replay: `{}` (sim, {how}): {} messages and the summary identical",
                     r.scenario, r.messages
                 );
                 ExitCode::SUCCESS

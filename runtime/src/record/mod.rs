@@ -3,13 +3,14 @@
 //! - [`mcap`]: the file writer (one JSON channel per topic, JSON Schemas,
 //!   metadata records, write errors that name the file).
 //! - [`json`]: the JSON form and JSON Schema of each topic's samples.
-//! - [`sink`]: the recorder's sink (the five recorded topics of
-//!   `teleop run`, its trace) and the trace of `teleop sim`.
+//! - [`sink`]: the recorder's sink (the recorded topics of `teleop run`,
+//!   its trace) and the trace and inputs of `teleop sim`.
 //! - [`figures`]: the scenario's figures kept as metadata.
 //! - [`foxglove`], [`scene`]: the 3-D view in Foxglove's schemas.
 //! - [`read`]: reading a recording back for `teleop plot`.
 //! - [`run_trace`]: the trace and 3-D view of a `teleop run` recording.
 //! - [`progress`]: the progress of a `teleop run` on stderr.
+//! - [`tape`]: a `teleop sim` run's recorded inputs, for replay.
 
 pub mod figures;
 pub mod foxglove;
@@ -20,6 +21,7 @@ pub mod read;
 pub mod run_trace;
 pub mod scene;
 pub mod sink;
+pub mod tape;
 
 /// The git revision this binary was built from (`unknown` outside git).
 pub const GIT_REVISION: &str = env!("TELEOP_GIT_REVISION");

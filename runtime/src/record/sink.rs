@@ -19,6 +19,7 @@ use super::foxglove::{
 use super::json::{JsonMessage, TRACE_TOPIC, trace_columns, trace_rows, trace_schema};
 use super::mcap::{ChannelId, McapError, McapFile, write_provenance};
 use super::scene::{Frame, SCENE_TOPIC, TF_TOPIC, View};
+use super::tape;
 
 /// The metadata records `teleop plot` reads: `scenario` (name, and seed
 /// if known), `trace` (the columns in order) and `figures`.
@@ -220,7 +221,9 @@ impl TopicSink {
 /// Write a scenario's outcome to `path`: the trace as channel `trace` (one
 /// JSON object per row, logged at the row's time `t`), the 3-D view
 /// (`/tf`, `/scene`, for a UAV or WMR scenario), the summary, the
-/// figures, the config and the git revision as metadata.
+/// figures, the config and the git revision as metadata, and the run's
+/// recorded inputs (`sim/inputs`, see [`tape`]) if the scenario records
+/// them.
 pub fn write_outcome(
     path: &Path,
     scenario: &str,
@@ -273,6 +276,16 @@ pub fn write_outcome(
                 file.write(*sc, n_scene, t_ns, &buf)?;
                 n_scene += 1;
             }
+        }
+    }
+    if let Some(t) = &outcome.tape {
+        let ch = file.add_json_channel(tape::TAPE_TOPIC, tape::TAPE_SCHEMA, &tape::schema())?;
+        file.metadata(tape::TAPE_METADATA, tape::metadata(t))?;
+        for (k, s) in t.steps.iter().enumerate() {
+            buf.clear();
+            let _ = serde_json::to_writer(&mut buf, &tape::step_json(k as u64, s));
+            let t_ns = (k as f64 * t.dt * 1e9).round() as u64;
+            file.write(ch, k as u32, t_ns, &buf)?;
         }
     }
     file.finish()

@@ -77,6 +77,11 @@ impl<'a> Fields<'a> {
         self.0.get(key)?.get(i).copied()
     }
 
+    /// How many numbers `key` holds (nested arrays flattened).
+    pub fn count(&self, key: &str) -> Option<usize> {
+        self.0.get(key).map(Vec::len)
+    }
+
     /// The `i`-th number of `key` as an `f64`.
     pub fn f64_at(&self, key: &str, i: usize) -> Option<f64> {
         f64_of(self.tok(key, i)?)

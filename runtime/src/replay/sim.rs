@@ -1,17 +1,21 @@
-//! Replay of a `teleop sim --mcap` recording: the scenario re-run from
-//! the recorded config and seed through the same code, written to a
-//! second recording, and every message of every channel (trace, `/tf`,
-//! `/scene`) and the summary compared byte for byte.
+//! Replay of a `teleop sim --mcap` recording: the scenario re-run through
+//! the same code, written to a second recording, and every message of
+//! every channel (trace, `/tf`, `/scene`) and the summary compared byte
+//! for byte.
 //!
-//! The simulator's inputs (the operator model, the sensors' noise, the
-//! network's fates) are seeded models, so here they are regenerated from
-//! the seed rather than read back; an rt recording's inputs are read back
-//! ([`super::rt`]).
+//! A UAV teleoperation recording holds its exogenous inputs (`sim/inputs`:
+//! the operator's force, the packets each channel delivered, the
+//! motion-capture frames, the wind; see [`crate::record::tape`]), and the
+//! scenario is re-run with them played in the models' place. A scenario
+//! that does not record its inputs (the WMR and autonomous-flight ones) is
+//! re-run from its recorded config and seed, which regenerates them.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use crate::record::json::TRACE_TOPIC;
 use crate::record::sink::write_outcome;
+use crate::record::tape::{self, TAPE_METADATA, TAPE_TOPIC};
 
 /// What a sim replay found.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +29,8 @@ pub struct SimReplay {
     pub first_mismatch: Option<(String, u64, String, String)>,
     /// The summary JSON is identical.
     pub summary_identical: bool,
+    /// Steps of recorded inputs played (`None`: re-run from the seed).
+    pub inputs_played: Option<u64>,
 }
 
 /// Each channel's messages in order: (log time, data).
@@ -75,9 +81,21 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
         .map_err(|_| format!("{}: `scenario.seed` is not a number", path.display()))?;
     let config = get("config", "toml")?;
     let info = teleop_sim::scenario::find(&name).map_err(|e| e.to_string())?;
-    let outcome = info
-        .run(Some(&config), seed, &mut |_| {})
-        .map_err(|e| format!("re-running `{name}`: {e}"))?;
+    let tape = match (recorded.get(TAPE_TOPIC), info.replay) {
+        (Some(msgs), Some(replay)) => {
+            let msgs: Vec<Vec<u8>> = msgs.iter().map(|(_, d)| d.clone()).collect();
+            let empty = BTreeMap::new();
+            let t = tape::read(meta.get(TAPE_METADATA).unwrap_or(&empty), &msgs)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            Some((t, replay))
+        }
+        _ => None,
+    };
+    let outcome = match &tape {
+        Some((t, replay)) => replay(Some(&config), seed, t, &mut |_| {}),
+        None => info.run(Some(&config), seed, &mut |_| {}),
+    }
+    .map_err(|e| format!("{}: re-running `{name}`: {e}", path.display()))?;
     let again = std::env::temp_dir().join(format!("teleop-replay-{}.mcap", std::process::id()));
     write_outcome(&again, &name, seed, &config, &outcome).map_err(|e| e.to_string())?;
     let replayed = load(&again);
@@ -85,7 +103,15 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
     let (replayed, meta2) = replayed?;
     let mut messages = 0;
     let mut first_mismatch = None;
-    'all: for (topic, rec) in &recorded {
+    // The trace first (a difference is named where the run's own record
+    // shows it), then the 3-D view. The inputs are what was played, not
+    // an output (a replayed outcome records none).
+    let outputs = recorded.iter().filter(|(t, _)| *t == TRACE_TOPIC).chain(
+        recorded
+            .iter()
+            .filter(|(t, _)| *t != TRACE_TOPIC && *t != TAPE_TOPIC),
+    );
+    'all: for (topic, rec) in outputs {
         let rep = replayed.get(topic).map_or(&[][..], |v| v.as_slice());
         if rec.len() != rep.len() {
             first_mismatch = Some((
@@ -118,5 +144,6 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
         messages,
         first_mismatch,
         summary_identical: summary(&meta).is_some() && summary(&meta) == summary(&meta2),
+        inputs_played: tape.map(|(t, _)| t.steps.len() as u64),
     })
 }

@@ -25,6 +25,8 @@ pub enum ScenarioError {
     /// The TOML did not parse or did not match the schema (the message
     /// names the key).
     Config(String),
+    /// Recorded inputs cannot be played (`teleop replay`).
+    Tape(crate::tape::TapeError),
     /// A parameter failed validation.
     Invalid {
         /// TOML path of the bad value, e.g. `uav.backstepping.epsilon`.
@@ -41,6 +43,7 @@ impl fmt::Display for ScenarioError {
                 write!(f, "unknown scenario `{n}` (see `teleop sim --list`)")
             }
             ScenarioError::Config(m) => write!(f, "bad configuration: {m}"),
+            ScenarioError::Tape(e) => write!(f, "{e}"),
             ScenarioError::Invalid { path, reason } => {
                 write!(f, "bad configuration value `{path}`: {reason}")
             }
@@ -49,6 +52,21 @@ impl fmt::Display for ScenarioError {
 }
 
 impl std::error::Error for ScenarioError {}
+
+impl From<crate::tape::TapeError> for ScenarioError {
+    fn from(e: crate::tape::TapeError) -> Self {
+        Self::Tape(e)
+    }
+}
+
+/// A scenario run from recorded inputs: the config overrides, the seed
+/// (for what the tape does not hold) and the [`Tape`](crate::tape::Tape).
+pub type ReplayFn = fn(
+    config: Option<&str>,
+    seed: u64,
+    tape: &crate::tape::Tape,
+    progress: Progress<'_>,
+) -> Result<Outcome, ScenarioError>;
 
 /// A progress callback: called with the fraction of simulated time done.
 pub type Progress<'a> = &'a mut dyn FnMut(f64);
@@ -70,6 +88,9 @@ pub struct ScenarioInfo {
         seed: u64,
         progress: Progress<'_>,
     ) -> Result<Outcome, ScenarioError>,
+    /// The runner from recorded inputs, if the scenario records them
+    /// ([`Outcome::tape`]).
+    pub replay: Option<ReplayFn>,
 }
 
 impl ScenarioInfo {

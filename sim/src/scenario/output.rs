@@ -42,6 +42,9 @@ pub struct Outcome {
     pub summary: Summary,
     /// Figures to draw.
     pub figures: Vec<FigureSpec>,
+    /// The run's exogenous inputs, if the scenario records them (see
+    /// [`crate::tape`]).
+    pub tape: Option<crate::tape::Tape>,
 }
 
 impl Outcome {

@@ -9,6 +9,7 @@ use crate::figure::Panel;
 use crate::scenario::common::{RunConfig, max_after, rms_after, schedule};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError, config};
 use crate::summary::Summary;
+use crate::tape::Deck;
 use crate::trace::Trace;
 
 /// `[loops]` periods [s].
@@ -112,6 +113,8 @@ fn run(
     // trajectory after 0 sec": hover at x_d(0).
     let start = figure_eight(&reference, 0.0).x;
     let mut rig = FlightRig::new(&cfg.flight(), start, seed)?;
+    // The models' inputs, not recorded (no replay from a tape here).
+    let mut deck = Deck::live();
     let mut trace = Trace::new(&[
         ("t", "s"),
         ("x1", "m"),
@@ -136,7 +139,7 @@ fn run(
     for i in 0..steps {
         let (t_ns, due) = ls.tick();
         let t = t_ns as f64 * 1e-9;
-        rig.sense(t);
+        rig.sense(t, &mut deck);
         if due.is_due(bs_id) {
             rig.control(t, cfg.loops.backstepping, &figure_eight(&reference, t));
         }
@@ -166,7 +169,7 @@ fn run(
             progress(i as f64 / steps as f64);
         }
         if due.is_due(plant_id) {
-            rig.advance(dt_plant)?;
+            rig.advance(dt_plant, &mut deck)?;
         }
     }
     progress(1.0);
@@ -239,5 +242,6 @@ fn run(
         trace,
         summary,
         figures,
+        tape: None,
     })
 }

@@ -14,6 +14,7 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "haptic teleoperation toward a virtual obstacle, 0.25-0.35 s RTT, 90 % loss",
         default_config: teleop::TELEOP,
         run: teleop::run_teleop,
+        replay: Some(teleop::replay_teleop),
     },
     ScenarioInfo {
         name: "uav_link_loss",
@@ -21,6 +22,7 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "teleoperation with the link cut: hold, land, deliberate re-engage",
         default_config: teleop::LINK_LOSS,
         run: teleop::run_link_loss,
+        replay: Some(teleop::replay_link_loss),
     },
     ScenarioInfo {
         name: "uav_figure_eight",
@@ -28,6 +30,7 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "autonomous figure-8 by backstepping through 200 ms Vicon latency",
         default_config: autonomous::FIGURE_EIGHT,
         run: autonomous::run_figure_eight,
+        replay: None,
     },
     ScenarioInfo {
         name: "uav_robust",
@@ -35,5 +38,6 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "figure-8 with 5 % mass error and wind: ultimately bounded error",
         default_config: autonomous::ROBUST,
         run: autonomous::run_robust,
+        replay: None,
     },
 ];

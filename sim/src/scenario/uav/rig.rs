@@ -13,6 +13,7 @@ use crate::rng::Rng;
 use crate::scenario::ScenarioError;
 use crate::scenario::config::invalid;
 use crate::sensor::{Mocap, MocapParams, Pose};
+use crate::tape::{Deck, TapeFrame};
 
 /// Configuration of the flight stack (the scenarios read it from TOML
 /// sections of the same names).
@@ -90,20 +91,31 @@ impl FlightRig {
 
     /// Sensors at time `t`: the Vicon samples the true pose and the newest
     /// frame whose latency has elapsed goes to the estimator.
-    pub fn sense(&mut self, t: f64) {
+    /// The frame comes from `deck`: the Vicon model's, or a tape's.
+    pub fn sense(&mut self, t: f64, deck: &mut Deck<'_>) {
         let s = self.quad.state();
         let pose = Pose {
             position: s.position,
             attitude: s.attitude,
         };
-        // A refused sample (non-finite pose) is counted by the sensor and
-        // the frame is lost, as when Vicon loses track.
-        let _ = self.mocap.sample(t, &pose);
-        if let Some(f) = self.mocap.latest(t)
-            && self.last_frame != Some(f.frame)
-        {
-            self.last_frame = Some(f.frame);
-            self.estimator.frame(f.t_capture, &f.position, &f.attitude);
+        let (mocap, last_frame) = (&mut self.mocap, &mut self.last_frame);
+        let frame = deck.frame(|| {
+            // A refused sample (non-finite pose) is counted by the sensor
+            // and the frame is lost, as when Vicon loses track.
+            let _ = mocap.sample(t, &pose);
+            let f = mocap.latest(t).filter(|f| *last_frame != Some(f.frame))?;
+            *last_frame = Some(f.frame);
+            let mut attitude = [0.0; 9];
+            attitude.copy_from_slice(f.attitude.matrix().as_slice());
+            Some(TapeFrame {
+                t_capture: f.t_capture,
+                position: [f.position.x, f.position.y, f.position.z],
+                attitude,
+            })
+        });
+        if let Some(f) = frame {
+            let (position, attitude) = f.pose();
+            self.estimator.frame(f.t_capture, &position, &attitude);
             self.cached = None;
         }
     }
@@ -153,9 +165,11 @@ impl FlightRig {
         self.cached = None;
     }
 
-    /// Integrate the vehicle over `dt` with the held command.
-    pub fn advance(&mut self, dt: f64) -> Result<(), ScenarioError> {
-        self.disturbance = self.wind.step(dt);
+    /// Integrate the vehicle over `dt` with the held command and the
+    /// wind from `deck` (the wind model's, or a tape's).
+    pub fn advance(&mut self, dt: f64, deck: &mut Deck<'_>) -> Result<(), ScenarioError> {
+        let wind = &mut self.wind;
+        self.disturbance = deck.wind(|| wind.step(dt))?;
         let input = QuadrotorInput {
             thrust: self.command.thrust,
             rates: self.command.body_rates,

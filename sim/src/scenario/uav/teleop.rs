@@ -29,6 +29,7 @@ use crate::scenario::common::{RunConfig, max_after, schedule};
 use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::summary::{PacketCounts, Summary};
+use crate::tape::{Deck, Numbered, Tape, TapedChannel, Way};
 use crate::trace::Trace;
 
 /// Master → slave packet: the device position `q(k)` and the operator's
@@ -43,6 +44,12 @@ pub struct UpPacket {
     pub reengage: bool,
 }
 
+impl Numbered for UpPacket {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+}
+
 /// Slave → master packet: the feedback `y(k)` of (4.35).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DownPacket {
@@ -50,6 +57,12 @@ pub struct DownPacket {
     pub seq: u64,
     /// `y = (ẋ − ∂φ_o/∂pᵀ)/η` \[m\].
     pub y: Vector3<f64>,
+}
+
+impl Numbered for DownPacket {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
 }
 
 /// `[loops]`: the periods of §5.2.
@@ -166,32 +179,57 @@ pub const TELEOP: &str = include_str!("../../../../scenarios/uav_teleop.toml");
 /// Default configuration of `uav_link_loss`.
 pub const LINK_LOSS: &str = include_str!("../../../../scenarios/uav_link_loss.toml");
 
-/// Run `uav_teleop`.
-pub fn run_teleop(o: Option<&str>, seed: u64, p: Progress<'_>) -> Result<Outcome, ScenarioError> {
-    run(
-        "uav_teleop",
-        "Fig. 5.18: UAV haptic teleoperation toward a virtual obstacle, 0.25-0.35 s RTT",
-        TELEOP,
-        o,
-        seed,
-        p,
-    )
+/// A scenario run by [`run`]: its name, description and default config.
+struct Variant {
+    name: &'static str,
+    description: &'static str,
+    default: &'static str,
 }
 
-/// Run `uav_link_loss`.
+const UAV_TELEOP: Variant = Variant {
+    name: "uav_teleop",
+    description: "Fig. 5.18: UAV haptic teleoperation toward a virtual obstacle, 0.25-0.35 s RTT",
+    default: TELEOP,
+};
+
+const UAV_LINK_LOSS: Variant = Variant {
+    name: "uav_link_loss",
+    description: "UAV teleoperation with the link cut: hold, land, deliberate re-engage",
+    default: LINK_LOSS,
+};
+
+/// Run `uav_teleop` (its inputs recorded in [`Outcome::tape`]).
+pub fn run_teleop(o: Option<&str>, seed: u64, p: Progress<'_>) -> Result<Outcome, ScenarioError> {
+    run(&UAV_TELEOP, o, seed, p, None)
+}
+
+/// Run `uav_teleop` from the recorded inputs `tape`.
+pub fn replay_teleop(
+    o: Option<&str>,
+    seed: u64,
+    tape: &Tape,
+    p: Progress<'_>,
+) -> Result<Outcome, ScenarioError> {
+    run(&UAV_TELEOP, o, seed, p, Some(tape))
+}
+
+/// Run `uav_link_loss` (its inputs recorded in [`Outcome::tape`]).
 pub fn run_link_loss(
     o: Option<&str>,
     seed: u64,
     p: Progress<'_>,
 ) -> Result<Outcome, ScenarioError> {
-    run(
-        "uav_link_loss",
-        "UAV teleoperation with the link cut: hold, land, deliberate re-engage",
-        LINK_LOSS,
-        o,
-        seed,
-        p,
-    )
+    run(&UAV_LINK_LOSS, o, seed, p, None)
+}
+
+/// Run `uav_link_loss` from the recorded inputs `tape`.
+pub fn replay_link_loss(
+    o: Option<&str>,
+    seed: u64,
+    tape: &Tape,
+    p: Progress<'_>,
+) -> Result<Outcome, ScenarioError> {
+    run(&UAV_LINK_LOSS, o, seed, p, Some(tape))
 }
 
 /// The `link_state` column's code of a watchdog state.
@@ -249,16 +287,18 @@ pub const COLUMNS: &[(&str, &str)] = &[
 ];
 
 #[allow(clippy::too_many_lines)]
+/// The lockstep run: the exogenous inputs (operator, network fates,
+/// motion capture, wind) from the seeded models, recorded, or from `tape`.
 fn run(
-    name: &str,
-    description: &str,
-    default: &str,
+    v: &Variant,
     overrides: Option<&str>,
     seed: u64,
     progress: Progress<'_>,
+    tape: Option<&Tape>,
 ) -> Result<Outcome, ScenarioError> {
-    let cfg = load_config(default, overrides)?;
+    let cfg = load_config(v.default, overrides)?;
     let dt = cfg.loops.master;
+    let mut deck = tape.map_or_else(|| Deck::record(dt), Deck::play);
     let (mut ls, [master_id, vp_id, bs_id]) = schedule([
         ("master", cfg.loops.master),
         ("virtual_point", cfg.loops.virtual_point),
@@ -272,13 +312,14 @@ fn run(
         .build()
         .map_err(|e| invalid("operator", e))?;
     let (m2s, s2m) = (Direction::MasterToSlave, Direction::SlaveToMaster);
-    let mut up: Channel<UpPacket> = Channel::new(cfg.link.master_to_slave.clone(), m2s.rng(seed))
+    let up: Channel<UpPacket> = Channel::new(cfg.link.master_to_slave.clone(), m2s.rng(seed))
         .map_err(|e| invalid(m2s.key(), e))?;
-    let mut down: Channel<DownPacket> =
-        Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
-            .map_err(|e| invalid(s2m.key(), e))?;
+    let down: Channel<DownPacket> = Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
+        .map_err(|e| invalid(s2m.key(), e))?;
     let mut up_timer = up.send_timer();
     let mut down_timer = down.send_timer();
+    let mut up = TapedChannel::new(up, Way::Up);
+    let mut down = TapedChannel::new(down, Way::Down);
     let mut vp =
         VirtualPoint::new(cfg.virtual_point, start).map_err(|e| invalid("virtual_point", e))?;
     let mut rig = FlightRig::new(&cfg.flight(), start, seed)?;
@@ -321,13 +362,14 @@ fn run(
     };
 
     for i in 0..steps {
+        deck.step(i)?;
         let (t_ns, due) = ls.tick();
         let t = t_ns as f64 * 1e-9;
         // ---- master, 1 kHz ----
         if due.is_due(master_id) {
             let q = phantom.encoder_position();
             let qd = phantom.qd();
-            while let Some(pkt) = down.deliver(t) {
+            while let Some(pkt) = down.deliver(&mut deck, t)? {
                 down_counts.received += 1;
                 match master.receive(pkt.seq, &pkt.y, &q) {
                     Ok(a) => {
@@ -343,7 +385,7 @@ fn run(
             let out = master.step(dt, &q, &qd);
             tau = out.force;
             master_watchdog.update(t);
-            human = operator.force(t, &phantom.q(), &qd);
+            human = deck.human(|| operator.force(t, &phantom.q(), &qd))?;
             if up_timer.poll_secs(t) {
                 up_seq += 1;
                 up_counts.sent += 1;
@@ -355,16 +397,16 @@ fn run(
                 if in_cut(t) {
                     cut_dropped += 1;
                 } else {
-                    up.send(t, pkt);
+                    up.send(&deck, t, pkt);
                 }
             }
         }
         // ---- slave: sensors, virtual point 100 Hz, backstepping 50 Hz ----
         if due.is_due(vp_id) {
             // The Vicon runs at the virtual-environment rate (100 Hz).
-            rig.sense(t);
+            rig.sense(t, &mut deck);
         }
-        while let Some(pkt) = up.deliver(t) {
+        while let Some(pkt) = up.deliver(&mut deck, t)? {
             up_counts.received += 1;
             if slave_gate.accept(pkt.seq).is_ok() && pkt.q.iter().all(|v| v.is_finite()) {
                 up_counts.accepted += 1;
@@ -423,7 +465,7 @@ fn run(
             if in_cut(t) {
                 cut_dropped += 1;
             } else {
-                down.send(t, DownPacket { seq: down_seq, y });
+                down.send(&deck, t, DownPacket { seq: down_seq, y });
             }
         }
         if due.is_due(bs_id) {
@@ -508,12 +550,13 @@ fn run(
         let storage = phantom.kinetic_energy() + phantom.stop_energy() + master.spring_energy(&qn);
         storage_margin = port_energy - (storage - v0 + master.energy() - e0);
         min_storage_margin = min_storage_margin.min(storage_margin);
-        rig.advance(dt)?;
+        rig.advance(dt, &mut deck)?;
         let v = rig.quad.velocity();
         accel = ((v - prev_v) / dt).norm();
         prev_v = v;
     }
     progress(1.0);
+    let [up_lost, down_lost] = deck.lost([up.channel().stats().lost, down.channel().stats().lost]);
     let tally = Tally {
         min_passivity_margin: min_margin,
         min_storage_margin,
@@ -527,15 +570,17 @@ fn run(
         slave_watchdog_trips: slave_watchdog.trips(),
         mocap_rejected: rig.estimator.rejected(),
         master_to_slave: PacketCounts {
-            lost: up.stats().lost,
+            lost: up_lost,
             ..up_counts
         },
         slave_to_master: PacketCounts {
-            lost: down.stats().lost,
+            lost: down_lost,
             ..down_counts
         },
     };
-    Ok(report(name, description, seed, &cfg, trace, &tally))
+    let mut outcome = report(v.name, v.description, seed, &cfg, trace, &tally);
+    outcome.tape = deck.finish(steps)?;
+    Ok(outcome)
 }
 
 /// What a UAV teleoperation run tallied over every tick (not only the
@@ -726,6 +771,7 @@ pub fn report(
         trace,
         summary,
         figures,
+        tape: None,
     }
 }
 

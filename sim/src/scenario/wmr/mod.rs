@@ -34,6 +34,7 @@ macro_rules! wmr_scenarios {
                     description: $desc,
                     default_config: include_str!(concat!("../../../../scenarios/", $name, ".toml")),
                     run: $fn,
+                    replay: None,
                 },
             )*
         ];

@@ -668,6 +668,7 @@ pub(super) fn run(
         trace,
         summary,
         figures,
+        tape: None,
     })
 }
 

@@ -1,0 +1,455 @@
+//! The exogenous inputs of a lockstep run, step by step ("the tape"):
+//! what the seeded models outside the control code produced, namely the
+//! operator's hand force, the network's deliveries, the motion-capture
+//! frames handed to the estimator, and the wind.
+//!
+//! A live run records them ([`Deck::record`]). `teleop replay` plays them
+//! back in the models' place ([`Deck::play`]), so the same scenario code
+//! (plants and controllers) runs from the recorded inputs and must
+//! reproduce the recording byte for byte: the determinism contract, with
+//! the inputs read back rather than regenerated from the seed.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use crate::channel::Channel;
+
+/// A motion-capture frame as the estimator took it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TapeFrame {
+    /// Capture time \[s\].
+    pub t_capture: f64,
+    /// Measured position \[m\].
+    pub position: [f64; 3],
+    /// Measured attitude, the rotation matrix column-major.
+    pub attitude: [f64; 9],
+}
+
+impl TapeFrame {
+    /// The frame's position and attitude as the estimator reads them.
+    pub fn pose(&self) -> (Vector3<f64>, Rotation3<f64>) {
+        (
+            Vector3::from(self.position),
+            Rotation3::from_matrix_unchecked(Matrix3::from_column_slice(&self.attitude)),
+        )
+    }
+}
+
+/// The inputs of one lockstep step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepInputs {
+    /// The operator's force on the device \[N\], if the master ticked.
+    pub human: Option<[f64; 3]>,
+    /// The wind force on the vehicle \[N\], if the plant stepped.
+    pub wind: Option<[f64; 3]>,
+    /// Sequence numbers of the master → slave packets delivered, in order.
+    pub up: Vec<u64>,
+    /// Sequence numbers of the slave → master packets delivered, in order.
+    pub down: Vec<u64>,
+    /// Motion-capture frames handed to the estimator, in order.
+    pub frames: Vec<TapeFrame>,
+}
+
+/// The recorded inputs of a run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Tape {
+    /// The lockstep period \[s\] (step `k` is at `k · dt`).
+    pub dt: f64,
+    /// Each step's inputs, from step 0.
+    pub steps: Vec<StepInputs>,
+    /// Packets the channel models lost, master → slave and slave → master
+    /// (the summary reports them; no delivery shows them).
+    pub lost: [u64; 2],
+}
+
+/// Which way a packet travels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Way {
+    /// Master → slave.
+    Up,
+    /// Slave → master.
+    Down,
+}
+
+/// Why recorded inputs cannot be played.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TapeError {
+    /// The tape has no inputs for step `step` (it is shorter than the run).
+    Ended {
+        /// The step.
+        step: u64,
+    },
+    /// Step `step` has no recorded value of `what` where the run needs one.
+    Missing {
+        /// The step.
+        step: u64,
+        /// `human` or `wind`.
+        what: &'static str,
+    },
+    /// Step `step` delivers packet `seq`, which the run never sent.
+    NeverSent {
+        /// The step.
+        step: u64,
+        /// The packet.
+        seq: u64,
+    },
+    /// The run ended at step `steps` but the tape goes on.
+    Longer {
+        /// Steps the run took.
+        steps: u64,
+    },
+}
+
+impl fmt::Display for TapeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Ended { step } => write!(f, "the recorded inputs end before step {step}"),
+            Self::Missing { step, what } => {
+                write!(f, "step {step} of the recorded inputs has no `{what}`")
+            }
+            Self::NeverSent { step, seq } => {
+                write!(
+                    f,
+                    "recorded step {step} delivers packet {seq}, which the run never sent"
+                )
+            }
+            Self::Longer { steps } => {
+                write!(
+                    f,
+                    "the run ended after {steps} steps, the recorded inputs go on"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for TapeError {}
+
+#[derive(Clone, Copy)]
+enum Force {
+    Human,
+    Wind,
+}
+
+impl Force {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Human => "human",
+            Self::Wind => "wind",
+        }
+    }
+}
+
+enum Mode<'a> {
+    Live,
+    Record(Tape),
+    Play(&'a Tape),
+}
+
+/// Where a run's exogenous inputs come from: the live models (recorded or
+/// not) or a [`Tape`]. The scenario calls [`step`](Self::step) at each
+/// lockstep step, then asks the deck for each input, giving the live
+/// model as a closure that only a live deck calls.
+pub struct Deck<'a> {
+    mode: Mode<'a>,
+    step: u64,
+    up: usize,
+    down: usize,
+    frames: usize,
+}
+
+impl<'a> Deck<'a> {
+    fn new(mode: Mode<'a>) -> Self {
+        Self {
+            mode,
+            step: 0,
+            up: 0,
+            down: 0,
+            frames: 0,
+        }
+    }
+
+    /// The live models, nothing recorded.
+    pub fn live() -> Self {
+        Self::new(Mode::Live)
+    }
+
+    /// The live models, each input recorded on a tape of period `dt`.
+    pub fn record(dt: f64) -> Self {
+        Self::new(Mode::Record(Tape {
+            dt,
+            ..Tape::default()
+        }))
+    }
+
+    /// The inputs of `tape` in the models' place.
+    pub fn play(tape: &'a Tape) -> Self {
+        Self::new(Mode::Play(tape))
+    }
+
+    /// True when the inputs come from a tape.
+    pub fn playing(&self) -> bool {
+        matches!(self.mode, Mode::Play(_))
+    }
+
+    /// Start step `step` (0, 1, 2, ...).
+    pub fn step(&mut self, step: u64) -> Result<(), TapeError> {
+        self.step = step;
+        (self.up, self.down, self.frames) = (0, 0, 0);
+        match &mut self.mode {
+            Mode::Live => Ok(()),
+            Mode::Record(t) => {
+                t.steps.push(StepInputs::default());
+                Ok(())
+            }
+            Mode::Play(t) if (step as usize) < t.steps.len() => Ok(()),
+            Mode::Play(_) => Err(TapeError::Ended { step }),
+        }
+    }
+
+    fn now(&self) -> Option<&StepInputs> {
+        match &self.mode {
+            Mode::Play(t) => t.steps.get(self.step as usize),
+            _ => None,
+        }
+    }
+
+    fn recording(&mut self) -> Option<&mut StepInputs> {
+        match &mut self.mode {
+            Mode::Record(t) => t.steps.last_mut(),
+            _ => None,
+        }
+    }
+
+    fn force(
+        &mut self,
+        what: Force,
+        live: impl FnOnce() -> Vector3<f64>,
+    ) -> Result<Vector3<f64>, TapeError> {
+        if self.playing() {
+            let v = self.now().and_then(|s| match what {
+                Force::Human => s.human,
+                Force::Wind => s.wind,
+            });
+            return v.map(Vector3::from).ok_or(TapeError::Missing {
+                step: self.step,
+                what: what.name(),
+            });
+        }
+        let v = live();
+        if let Some(s) = self.recording() {
+            *match what {
+                Force::Human => &mut s.human,
+                Force::Wind => &mut s.wind,
+            } = Some([v.x, v.y, v.z]);
+        }
+        Ok(v)
+    }
+
+    /// The operator's force this step: `live()`, or the tape's.
+    pub fn human(
+        &mut self,
+        live: impl FnOnce() -> Vector3<f64>,
+    ) -> Result<Vector3<f64>, TapeError> {
+        self.force(Force::Human, live)
+    }
+
+    /// The wind force this step: `live()`, or the tape's.
+    pub fn wind(&mut self, live: impl FnOnce() -> Vector3<f64>) -> Result<Vector3<f64>, TapeError> {
+        self.force(Force::Wind, live)
+    }
+
+    /// The next motion-capture frame for the estimator this step:
+    /// `live()`, or the tape's next one.
+    pub fn frame(&mut self, live: impl FnOnce() -> Option<TapeFrame>) -> Option<TapeFrame> {
+        if self.playing() {
+            let f = self.now().and_then(|s| s.frames.get(self.frames)).copied();
+            self.frames += 1;
+            return f;
+        }
+        let f = live();
+        if let (Some(f), Some(s)) = (f, self.recording()) {
+            s.frames.push(f);
+        }
+        f
+    }
+
+    /// The next sequence number delivered `way` this step: `live()`'s
+    /// (the channel's), or the tape's next one.
+    fn delivered(&mut self, way: Way, live: impl FnOnce() -> Option<u64>) -> Option<u64> {
+        if self.playing() {
+            let i = match way {
+                Way::Up => &mut self.up,
+                Way::Down => &mut self.down,
+            };
+            let at = *i;
+            *i += 1;
+            return self.now().and_then(|s| match way {
+                Way::Up => s.up.get(at).copied(),
+                Way::Down => s.down.get(at).copied(),
+            });
+        }
+        let seq = live();
+        if let (Some(seq), Some(s)) = (seq, self.recording()) {
+            match way {
+                Way::Up => s.up.push(seq),
+                Way::Down => s.down.push(seq),
+            }
+        }
+        seq
+    }
+
+    /// The packets the channel models lost (`live` from the channels'
+    /// statistics, recorded), or the tape's.
+    pub fn lost(&mut self, live: [u64; 2]) -> [u64; 2] {
+        match &mut self.mode {
+            Mode::Live => live,
+            Mode::Record(t) => {
+                t.lost = live;
+                live
+            }
+            Mode::Play(t) => t.lost,
+        }
+    }
+
+    /// The end of a run of `steps` steps: the recorded tape (recording), or
+    /// an error if the tape played is longer than the run.
+    pub fn finish(self, steps: u64) -> Result<Option<Tape>, TapeError> {
+        match self.mode {
+            Mode::Live => Ok(None),
+            Mode::Record(t) => Ok(Some(t)),
+            Mode::Play(t) if t.steps.len() as u64 > steps => Err(TapeError::Longer { steps }),
+            Mode::Play(_) => Ok(None),
+        }
+    }
+}
+
+/// A packet with a sequence number (the tape names deliveries by it).
+pub trait Numbered: Copy {
+    /// The packet's number.
+    fn seq(&self) -> u64;
+}
+
+/// A [`Channel`] whose deliveries come from the deck: live, the channel
+/// model's; played, the tape's, looked up among the packets sent.
+pub struct TapedChannel<P> {
+    channel: Channel<P>,
+    way: Way,
+    sent: BTreeMap<u64, P>,
+}
+
+impl<P: Numbered> TapedChannel<P> {
+    /// `channel`, carrying packets `way`.
+    pub fn new(channel: Channel<P>, way: Way) -> Self {
+        Self {
+            channel,
+            way,
+            sent: BTreeMap::new(),
+        }
+    }
+
+    /// The channel model.
+    pub fn channel(&self) -> &Channel<P> {
+        &self.channel
+    }
+
+    /// Offer `packet` at `t`.
+    pub fn send(&mut self, deck: &Deck<'_>, t: f64, packet: P) {
+        if deck.playing() {
+            self.sent.insert(packet.seq(), packet);
+        } else {
+            self.channel.send(t, packet);
+        }
+    }
+
+    /// The next packet delivered by `t`, if any.
+    pub fn deliver(&mut self, deck: &mut Deck<'_>, t: f64) -> Result<Option<P>, TapeError> {
+        if !deck.playing() {
+            let mut got = None;
+            deck.delivered(self.way, || {
+                got = self.channel.deliver(t);
+                got.map(|p| p.seq())
+            });
+            return Ok(got);
+        }
+        match deck.delivered(self.way, || None) {
+            None => Ok(None),
+            Some(seq) => self
+                .sent
+                .get(&seq)
+                .copied()
+                .map(Some)
+                .ok_or(TapeError::NeverSent {
+                    step: deck.step,
+                    seq,
+                }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::channel::ChannelParams;
+    use crate::rng::Rng;
+
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    struct P(u64);
+    impl Numbered for P {
+        fn seq(&self) -> u64 {
+            self.0
+        }
+    }
+
+    /// A recorded run of a lossy channel, an operator and a sensor plays
+    /// back the same inputs without calling the models; a short or a long
+    /// tape is refused.
+    #[test]
+    fn a_recorded_run_plays_back_the_same_inputs() {
+        let params = ChannelParams::default();
+        let run = |deck: &mut Deck<'_>| -> Result<Vec<(u64, f64, bool)>, TapeError> {
+            let mut ch =
+                TapedChannel::new(Channel::new(params.clone(), Rng::new(5)).unwrap(), Way::Up);
+            let mut rng = Rng::new(9);
+            let mut seen = Vec::new();
+            for k in 0..400u64 {
+                deck.step(k)?;
+                let t = k as f64 * 1e-3;
+                let h = deck.human(|| Vector3::new(rng.uniform(), 0.0, 0.0))?;
+                let f = deck.frame(|| {
+                    (k % 10 == 0).then_some(TapeFrame {
+                        t_capture: t,
+                        position: [t, 0.0, 0.0],
+                        attitude: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                    })
+                });
+                if k % 5 == 0 {
+                    ch.send(deck, t, P(k / 5 + 1));
+                }
+                while let Some(p) = ch.deliver(deck, t)? {
+                    seen.push((p.0, h.x, f.is_some()));
+                }
+            }
+            Ok(seen)
+        };
+        let mut rec = Deck::record(1e-3);
+        let live = run(&mut rec).unwrap();
+        let tape = rec.finish(400).unwrap().unwrap();
+        assert!(!live.is_empty());
+        let mut play = Deck::play(&tape);
+        assert_eq!(run(&mut play).unwrap(), live);
+        assert_eq!(play.finish(400), Ok(None));
+        let mut short = tape.clone();
+        short.steps.truncate(100);
+        assert_eq!(
+            run(&mut Deck::play(&short)),
+            Err(TapeError::Ended { step: 100 })
+        );
+        assert_eq!(
+            Deck::play(&tape).finish(399),
+            Err(TapeError::Longer { steps: 399 })
+        );
+    }
+}
