@@ -2,8 +2,10 @@
 //! `mcap` reader (PyPI package `mcap`, installed here with pip if
 //! missing): the channels, their JSON Schemas, message counts, JSON that
 //! decodes, log times that never step back per channel, and the metadata
-//! (config, git revision). A recording to a full disk (`/dev/full`) ends
-//! with an error naming the file.
+//! (config, git revision). The 3-D channels parse strictly as Foxglove's
+//! own published message definitions (`foxglove-schemas-protobuf`). A
+//! recording to a full disk (`/dev/full`) ends with an error naming the
+//! file.
 
 mod common;
 
@@ -15,18 +17,19 @@ fn scratch(name: &str) -> PathBuf {
     common::scratch("mcap", name)
 }
 
-/// Python 3 with the `mcap` package, installed with pip if it is missing;
-/// panics with what to do if that is impossible.
-fn python_with_mcap() -> &'static str {
+/// Python 3 with the PyPI package `package` (imported as `module`),
+/// installed with pip if it is missing; panics with what to do if that is
+/// impossible.
+fn python_with(module: &str, package: &str) -> &'static str {
     let has = || {
         Command::new("python3")
-            .args(["-c", "import mcap.reader"])
+            .args(["-c", &format!("import {module}")])
             .output()
             .is_ok_and(|o| o.status.success())
     };
     if !has() {
         let pip = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", "mcap"])
+            .args(["-m", "pip", "install", "--quiet", package])
             .output();
         let why = match &pip {
             Ok(o) => text(o),
@@ -34,11 +37,86 @@ fn python_with_mcap() -> &'static str {
         };
         assert!(
             has(),
-            "this test needs Python 3 with the PyPI package `mcap` \
-             (`python3 -m pip install mcap`), and installing it failed:\n{why}"
+            "this test needs Python 3 with the PyPI package `{package}` \
+             (`python3 -m pip install {package}`), and installing it failed:\n{why}"
         );
     }
     "python3"
+}
+
+/// Python 3 with the `mcap` package.
+fn python_with_mcap() -> &'static str {
+    python_with("mcap.reader", "mcap")
+}
+
+/// Parses every `/tf` and `/scene` message into Foxglove's own published
+/// message definitions (PyPI `foxglove-schemas-protobuf`, the schemas
+/// Foxglove's 3-D panel reads) with protobuf's strict JSON parser: an
+/// unknown field name, a wrong type or a wrong nesting is an error. The
+/// one translation: Foxglove's JSON encoding writes times and durations as
+/// `{sec, nsec}`, protobuf's JSON mapping as RFC 3339 and `"Ns"` strings.
+/// Prints the messages parsed per channel.
+const FOXGLOVE_PY: &str = r#"
+import datetime, json, sys
+from mcap.reader import make_reader
+from google.protobuf import json_format
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+def protobuf_times(v, key=None):
+    if isinstance(v, dict):
+        if set(v) == {"sec", "nsec"}:
+            s, n = v["sec"], v["nsec"]
+            if key == "lifetime":
+                return f"{s}.{n:09d}s"
+            t = datetime.datetime.fromtimestamp(s, datetime.timezone.utc)
+            return t.strftime("%Y-%m-%dT%H:%M:%S") + f".{n:09d}Z"
+        return {k: protobuf_times(x, k) for k, x in v.items()}
+    if isinstance(v, list):
+        return [protobuf_times(x, key) for x in v]
+    return v
+
+types = {"foxglove.FrameTransforms": FrameTransforms, "foxglove.SceneUpdate": SceneUpdate}
+counts = {}
+for schema, channel, message in make_reader(open(sys.argv[1], "rb")).iter_messages():
+    if schema.name in types:
+        d = protobuf_times(json.loads(message.data))
+        try:
+            json_format.ParseDict(d, types[schema.name](), ignore_unknown_fields=False)
+        except json_format.ParseError as e:
+            sys.exit(f"{channel.topic} at {message.log_time}: {e}")
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+print(json.dumps(counts))
+"#;
+
+/// [`FOXGLOVE_PY`] on `path`.
+fn foxglove_check(path: &Path) -> std::process::Output {
+    python_with_mcap();
+    let py = python_with("foxglove_schemas_protobuf", "foxglove-schemas-protobuf");
+    Command::new(py)
+        .args(["-c", FOXGLOVE_PY])
+        .arg(path)
+        .output()
+        .unwrap()
+}
+
+/// Every 3-D message of `path` is a valid Foxglove message (see
+/// [`FOXGLOVE_PY`]); there are some on both channels.
+fn check_foxglove_decodes(path: &Path) {
+    let out = foxglove_check(path);
+    assert!(
+        out.status.success(),
+        "a 3-D message of {} is no Foxglove message: {}",
+        path.display(),
+        text(&out)
+    );
+    let counts: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for topic in ["/tf", "/scene"] {
+        assert!(
+            counts[topic].as_u64().unwrap_or(0) > 0,
+            "no {topic} parsed: {counts}"
+        );
+    }
 }
 
 /// Reads an MCAP file with Python's reader and prints one JSON report:
@@ -169,6 +247,7 @@ fn read_3d_with_python(path: &Path) -> serde_json::Value {
 /// real-time run (`rt`) may lose rows to a late recorder: at most 50 Hz
 /// and at least half of it there.
 fn check_uav_3d(path: &Path, seconds: f64, rt: bool) {
+    check_foxglove_decodes(path);
     let r = read_3d_with_python(path);
     assert_eq!(
         r["schemas"]["/tf"],
@@ -303,6 +382,7 @@ fn sim_wmr_recording_has_the_3d_view() {
         .output()
         .unwrap();
     assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
+    check_foxglove_decodes(&file);
     let r = read_3d_with_python(&file);
     assert_eq!(r["schemas"]["/tf"][0], "foxglove.FrameTransforms", "{r}");
     assert_eq!(r["schemas"]["/scene"][0], "foxglove.SceneUpdate", "{r}");
@@ -428,5 +508,29 @@ fn run_recording_write_error_stops_the_recorder_not_the_loops() {
     let written = std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0);
     assert!(written > 0 && written <= 400 * 1024, "{written} bytes");
     assert!(elapsed.as_secs_f64() >= 2.0, "ended after {elapsed:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The strict Foxglove check can fail: a transform whose `translation` is
+/// misspelt is refused, naming the field.
+#[test]
+fn a_misnamed_field_is_no_foxglove_message() {
+    let dir = scratch("foxglove-bad");
+    let file = dir.join("bad.mcap");
+    let mut f = teleop_runtime::record::mcap::McapFile::create(&file).unwrap();
+    let schema = serde_json::json!({"type": "object"});
+    let ch = f
+        .add_json_channel("/tf", "foxglove.FrameTransforms", &schema)
+        .unwrap();
+    let msg = r#"{"transforms":[{"timestamp":{"sec":1,"nsec":0},"parent_frame_id":"world","child_frame_id":"ned","translate":{"x":0,"y":0,"z":0},"rotation":{"x":1,"y":0,"z":0,"w":0}}]}"#;
+    f.write(ch, 0, 1_000_000_000, msg.as_bytes()).unwrap();
+    f.finish().unwrap();
+    let out = foxglove_check(&file);
+    assert!(!out.status.success(), "{}", text(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no field named \"translate\""),
+        "{}",
+        text(&out)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
