@@ -323,17 +323,7 @@ fn check_provenance(report: &serde_json::Value) {
 fn sim_recording_opens_with_python_mcap() {
     let dir = scratch("sim");
     let file = dir.join("sim.mcap");
-    let cfg = dir.join("short.toml");
-    std::fs::write(&cfg, "[run]\nduration = 2.0\n").unwrap();
-    let out = Command::new(teleop())
-        .args(["sim", "uav_teleop", "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .unwrap();
+    let out = common::sim_recording(&dir, "uav_teleop", 1, 2.0, &file);
     // Exit 1 (a failing check) still writes the recording.
     assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
     let r = read_with_python(&file);
@@ -370,17 +360,7 @@ fn sim_recording_opens_with_python_mcap() {
 fn sim_wmr_recording_has_the_3d_view() {
     let dir = scratch("wmr");
     let file = dir.join("wmr.mcap");
-    let cfg = dir.join("short.toml");
-    std::fs::write(&cfg, "[run]\nduration = 2.0\n").unwrap();
-    let out = Command::new(teleop())
-        .args(["sim", "wmr_fig5_11_corner", "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .unwrap();
+    let out = common::sim_recording(&dir, "wmr_fig5_11_corner", 1, 2.0, &file);
     assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
     check_foxglove_decodes(&file);
     let r = read_3d_with_python(&file);

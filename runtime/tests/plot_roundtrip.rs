@@ -30,17 +30,7 @@ fn pngs(dir: &Path) -> Vec<PathBuf> {
 fn round_trip(scenario: &str, seconds: f64) {
     let dir = scratch(scenario);
     let file = dir.join("rec.mcap");
-    let cfg = dir.join("short.toml");
-    std::fs::write(&cfg, format!("[run]\nduration = {seconds:?}\n")).unwrap();
-    let out = Command::new(teleop())
-        .args(["sim", scenario, "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(dir.join("sim"))
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .unwrap();
+    let out = common::sim_recording(&dir, scenario, 1, seconds, &file);
     assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
     let plotted = dir.join("plot");
     let out = Command::new(teleop())
@@ -52,7 +42,7 @@ fn round_trip(scenario: &str, seconds: f64) {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out));
 
-    let drawn = pngs(&dir.join("sim").join(scenario));
+    let drawn = pngs(&dir.join("out").join(scenario));
     let again = pngs(&plotted);
     assert!(!drawn.is_empty(), "teleop sim drew no figure");
     let names = |v: &[PathBuf]| -> Vec<String> {
@@ -71,7 +61,7 @@ fn round_trip(scenario: &str, seconds: f64) {
     assert_eq!(rec.scenario, scenario);
     let csv = dir.join("again.csv");
     rec.trace.write_csv(&csv).unwrap();
-    let original = std::fs::read(dir.join("sim").join(scenario).join("trace.csv")).unwrap();
+    let original = std::fs::read(dir.join("out").join(scenario).join("trace.csv")).unwrap();
     assert!(
         std::fs::read(&csv).unwrap() == original,
         "trace.csv differs"

@@ -264,18 +264,7 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
 fn a_sim_recording_replays_identically_and_an_altered_row_is_found() {
     let dir = scratch("replay-sim");
     let file = dir.join("sim.mcap");
-    let cfg = dir.join("short.toml");
-    std::fs::write(&cfg, "[run]\nduration = 3.0\n").unwrap();
-    let out = Command::new(teleop())
-        .args(["sim", "uav_teleop", "--seed", "3"])
-        .arg("--config")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .unwrap();
+    let out = common::sim_recording(&dir, "uav_teleop", 3, 3.0, &file);
     assert!(out.status.success(), "{}", text(&out));
     let ok = replay(&file);
     let log = text(&ok);
@@ -342,4 +331,31 @@ fn a_sim_recording_replays_identically_and_an_altered_row_is_found() {
     let log = text(&bad);
     assert_eq!(bad.status.code(), Some(1), "{log}");
     assert!(log.contains("differs at trace #100"), "{log}");
+}
+
+/// An autonomous flight (`uav_robust`: wind, 5 % mass error) records its
+/// wind and motion-capture frames and replays from them; the wind at one
+/// step nudged by 1 mN makes it differ.
+#[test]
+fn an_autonomous_flight_replays_from_its_wind_and_frames() {
+    let dir = scratch("replay-robust");
+    let file = dir.join("robust.mcap");
+    let out = common::sim_recording(&dir, "uav_robust", 5, 2.0, &file);
+    assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
+    let ok = replay(&file);
+    let log = text(&ok);
+    assert!(ok.status.success(), "{log}");
+    assert!(log.contains("steps of recorded inputs"), "{log}");
+    let nudged = dir.join("nudged.mcap");
+    nudge(
+        &file,
+        &nudged,
+        "sim/inputs",
+        1000,
+        |v: &serde_json::Value| v["wind"].as_array().is_some_and(|w| w.len() == 3),
+        "wind",
+    );
+    let bad = replay(&nudged);
+    assert_eq!(bad.status.code(), Some(1), "{}", text(&bad));
+    let _ = std::fs::remove_dir_all(&dir);
 }

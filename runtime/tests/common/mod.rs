@@ -90,3 +90,26 @@ pub fn output_text(o: &std::process::Output) -> String {
         String::from_utf8_lossy(&o.stderr)
     )
 }
+
+/// `teleop sim SCENARIO --seed SEED` for `seconds` (a `[run]` override
+/// written into `dir`), its report under `dir/out`, recorded to `mcap`:
+/// the finished process.
+pub fn sim_recording(
+    dir: &Path,
+    scenario: &str,
+    seed: u64,
+    seconds: f64,
+    mcap: &Path,
+) -> std::process::Output {
+    let cfg = dir.join("short.toml");
+    std::fs::write(&cfg, format!("[run]\nduration = {seconds:?}\n")).unwrap();
+    std::process::Command::new(teleop())
+        .args(["sim", scenario, "--seed", &seed.to_string(), "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--mcap")
+        .arg(mcap)
+        .output()
+        .unwrap()
+}

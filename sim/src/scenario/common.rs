@@ -6,6 +6,18 @@ use serde::Deserialize;
 use super::ScenarioError;
 use crate::clock::{Lockstep, LoopId, MultiRate, ns_from_secs};
 
+/// One scenario of a family that shares its run function: the name, the
+/// description and the default config it runs with.
+#[derive(Debug, Clone, Copy)]
+pub struct Variant {
+    /// Command-line name.
+    pub name: &'static str,
+    /// One-line description (the report's).
+    pub description: &'static str,
+    /// The documented default configuration (TOML).
+    pub default: &'static str,
+}
+
 /// `\[run\]`: how long and how densely to record.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -6,10 +6,10 @@ use teleop_control::uav::{FigureEight, figure_eight};
 
 use super::rig::{FlightConfig, FlightRig};
 use crate::figure::Panel;
-use crate::scenario::common::{RunConfig, max_after, rms_after, schedule};
+use crate::scenario::common::{RunConfig, Variant, max_after, rms_after, schedule};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError, config};
 use crate::summary::Summary;
-use crate::tape::Deck;
+use crate::tape::{Deck, Tape};
 use crate::trace::Trace;
 
 /// `[loops]` periods [s].
@@ -66,43 +66,63 @@ pub const FIGURE_EIGHT: &str = include_str!("../../../../scenarios/uav_figure_ei
 /// Default configuration of `uav_robust`.
 pub const ROBUST: &str = include_str!("../../../../scenarios/uav_robust.toml");
 
-/// Run `uav_figure_eight`.
+const UAV_FIGURE_EIGHT: Variant = Variant {
+    name: "uav_figure_eight",
+    description: "Fig. 5.17: autonomous figure-8, hover start",
+    default: FIGURE_EIGHT,
+};
+
+const UAV_ROBUST: Variant = Variant {
+    name: "uav_robust",
+    description: "Figure-8 with 5 % mass error and wind (§4.2.2)",
+    default: ROBUST,
+};
+
+/// Run `uav_figure_eight` (its inputs recorded in [`Outcome::tape`]).
 pub fn run_figure_eight(
     o: Option<&str>,
     seed: u64,
     p: Progress<'_>,
 ) -> Result<Outcome, ScenarioError> {
-    run(
-        "uav_figure_eight",
-        "Fig. 5.17: autonomous figure-8, hover start",
-        FIGURE_EIGHT,
-        o,
-        seed,
-        p,
-    )
+    run(&UAV_FIGURE_EIGHT, o, seed, p, None)
 }
 
-/// Run `uav_robust`.
+/// Run `uav_figure_eight` from the recorded inputs `tape`.
+pub fn replay_figure_eight(
+    o: Option<&str>,
+    seed: u64,
+    tape: &Tape,
+    p: Progress<'_>,
+) -> Result<Outcome, ScenarioError> {
+    run(&UAV_FIGURE_EIGHT, o, seed, p, Some(tape))
+}
+
+/// Run `uav_robust` (its inputs recorded in [`Outcome::tape`]).
 pub fn run_robust(o: Option<&str>, seed: u64, p: Progress<'_>) -> Result<Outcome, ScenarioError> {
-    run(
-        "uav_robust",
-        "Figure-8 with 5 % mass error and wind (§4.2.2)",
-        ROBUST,
-        o,
-        seed,
-        p,
-    )
+    run(&UAV_ROBUST, o, seed, p, None)
 }
 
+/// Run `uav_robust` from the recorded inputs `tape`.
+pub fn replay_robust(
+    o: Option<&str>,
+    seed: u64,
+    tape: &Tape,
+    p: Progress<'_>,
+) -> Result<Outcome, ScenarioError> {
+    run(&UAV_ROBUST, o, seed, p, Some(tape))
+}
+
+/// The lockstep run: the exogenous inputs (motion capture, wind) from the
+/// seeded models, recorded, or from `tape`.
 fn run(
-    name: &str,
-    description: &str,
-    default: &str,
+    v: &Variant,
     overrides: Option<&str>,
     seed: u64,
     progress: Progress<'_>,
+    tape: Option<&Tape>,
 ) -> Result<Outcome, ScenarioError> {
-    let cfg: Config = config::load(default, overrides)?;
+    let (name, description) = (v.name, v.description);
+    let cfg: Config = config::load(v.default, overrides)?;
     cfg.run.validate()?;
     let reference = cfg.trajectory;
     let (mut ls, [plant_id, bs_id]) = schedule([
@@ -113,8 +133,7 @@ fn run(
     // trajectory after 0 sec": hover at x_d(0).
     let start = figure_eight(&reference, 0.0).x;
     let mut rig = FlightRig::new(&cfg.flight(), start, seed)?;
-    // The models' inputs, not recorded (no replay from a tape here).
-    let mut deck = Deck::live();
+    let mut deck = tape.map_or_else(|| Deck::record(cfg.loops.plant), Deck::play);
     let mut trace = Trace::new(&[
         ("t", "s"),
         ("x1", "m"),
@@ -137,6 +156,7 @@ fn run(
     let record_every = (cfg.run.record_period / dt_plant).round().max(1.0) as u64;
     let steps = (cfg.run.duration / dt_plant).round() as u64;
     for i in 0..steps {
+        deck.step(i)?;
         let (t_ns, due) = ls.tick();
         let t = t_ns as f64 * 1e-9;
         rig.sense(t, &mut deck);
@@ -242,6 +262,6 @@ fn run(
         trace,
         summary,
         figures,
-        tape: None,
+        tape: deck.finish(steps)?,
     })
 }

@@ -30,7 +30,7 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "autonomous figure-8 by backstepping through 200 ms Vicon latency",
         default_config: autonomous::FIGURE_EIGHT,
         run: autonomous::run_figure_eight,
-        replay: None,
+        replay: Some(autonomous::replay_figure_eight),
     },
     ScenarioInfo {
         name: "uav_robust",
@@ -38,6 +38,6 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "figure-8 with 5 % mass error and wind: ultimately bounded error",
         default_config: autonomous::ROBUST,
         run: autonomous::run_robust,
-        replay: None,
+        replay: Some(autonomous::replay_robust),
     },
 ];

@@ -25,7 +25,7 @@ use crate::figure::{Panel, Shape};
 use crate::operator::{HandModel, OperatorSpec, RandomOperator};
 use crate::plant::{Phantom, PhantomInput, PhantomParams};
 use crate::rng::Rng;
-use crate::scenario::common::{RunConfig, max_after, schedule};
+use crate::scenario::common::{RunConfig, Variant, max_after, schedule};
 use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::summary::{PacketCounts, Summary};
@@ -178,13 +178,6 @@ impl Config {
 pub const TELEOP: &str = include_str!("../../../../scenarios/uav_teleop.toml");
 /// Default configuration of `uav_link_loss`.
 pub const LINK_LOSS: &str = include_str!("../../../../scenarios/uav_link_loss.toml");
-
-/// A scenario run by [`run`]: its name, description and default config.
-struct Variant {
-    name: &'static str,
-    description: &'static str,
-    default: &'static str,
-}
 
 const UAV_TELEOP: Variant = Variant {
     name: "uav_teleop",
