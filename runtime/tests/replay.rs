@@ -65,16 +65,22 @@ fn rewrite(src: &Path, dst: &Path, mut edit: impl FnMut(&str, usize, &str) -> Op
     out.finish().unwrap();
 }
 
-/// `json` with the first number of field `field` (an array, maybe
-/// nested) replaced by `value`.
-fn set_first(json: &str, field: &str, value: &str) -> String {
+/// `json` with the `n`-th number of field `field` (an array, maybe
+/// nested, read flat) replaced by `value`.
+fn set_nth(json: &str, field: &str, n: usize, value: &str) -> String {
     let key = format!("\"{field}\":[");
     let mut at = json.find(&key).unwrap() + key.len();
-    while json[at..].starts_with('[') {
-        at += 1;
+    for k in 0.. {
+        while json[at..].starts_with(['[', ']', ',']) {
+            at += 1;
+        }
+        let end = at + json[at..].find([',', ']']).unwrap();
+        if k == n {
+            return format!("{}{value}{}", &json[..at], &json[end..]);
+        }
+        at = end;
     }
-    let end = at + json[at..].find([',', ']']).unwrap();
-    format!("{}{value}{}", &json[..at], &json[end..])
+    unreachable!()
 }
 
 fn seq_of(json: &str) -> u64 {
@@ -102,16 +108,16 @@ fn identical_ticks(said: &str, name: &str, output: &str) -> u64 {
     n
 }
 
-/// `file` copied to `dst` with the first number of `field` in the
-/// `index`-th message of `topic` for which `pick` holds (from the
-/// `from`-th on) nudged by 1e-3; the sequence number of that message.
+/// `file` copied to `dst` with the `n`-th number of `field` (read flat)
+/// in the first message of `topic` from the `from`-th on for which `pick`
+/// holds nudged by 1e-3; the sequence number of that message.
 fn nudge(
     file: &Path,
     dst: &Path,
     topic: &str,
     from: usize,
     pick: impl Fn(&serde_json::Value) -> bool,
-    field: &str,
+    (field, n): (&str, usize),
 ) -> u64 {
     let mut at = None;
     rewrite(file, dst, |t, i, json| {
@@ -119,12 +125,16 @@ fn nudge(
             let v: serde_json::Value = serde_json::from_str(json).unwrap();
             if pick(&v) {
                 at = Some(seq_of(json));
-                let mut x = &v[field];
-                while let Some(first) = x.get(0) {
-                    x = first;
+                fn flat(v: &serde_json::Value, out: &mut Vec<f64>) {
+                    match v.as_array() {
+                        Some(a) => a.iter().for_each(|x| flat(x, out)),
+                        None => out.extend(v.as_f64()),
+                    }
                 }
-                let x = x.as_f64().unwrap();
-                return Some(set_first(json, field, &format!("{}", x + 1e-3)));
+                let mut xs = Vec::new();
+                flat(&v[field], &mut xs);
+                let x = xs[n] + 1e-3;
+                return Some(set_nth(json, field, n, &format!("{x}")));
             }
         }
         Some(json.to_owned())
@@ -146,21 +156,23 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out));
 
-    // The whole recording: every loop identical.
+    // The whole recording: every loop identical. The tick counts are the
+    // loops' own (a loaded host skips periods), so only require that each
+    // loop ran a good part of its 4.5 s.
     let r = replay(&file);
     let said = String::from_utf8_lossy(&r.stdout).into_owned();
     assert_eq!(r.status.code(), Some(0), "{}", text(&r));
     eprintln!("{said}");
     assert!(
-        identical_ticks(&said, "master", "master/state") > 4000,
+        identical_ticks(&said, "master", "master/state") > 1000,
         "{said}"
     );
     assert!(
-        identical_ticks(&said, "virtual point", "vp/state") > 400,
+        identical_ticks(&said, "virtual point", "vp/state") > 100,
         "{said}"
     );
     assert!(
-        identical_ticks(&said, "flight", "uav/estimate") > 200,
+        identical_ticks(&said, "flight", "uav/estimate") > 50,
         "{said}"
     );
 
@@ -191,7 +203,7 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
     ];
     for (name, topic, field, from, pick) in cases {
         let altered = dir.join("altered.mcap");
-        let at = nudge(&file, &altered, topic, from, pick, field);
+        let at = nudge(&file, &altered, topic, from, pick, (field, 0));
         let r = replay(&altered);
         let said = String::from_utf8_lossy(&r.stdout).into_owned();
         assert_eq!(r.status.code(), Some(1), "{topic}: {}", text(&r));
@@ -287,7 +299,7 @@ fn a_sim_recording_replays_identically_and_an_altered_row_is_found() {
         "sim/inputs",
         503,
         |_: &serde_json::Value| true,
-        "human",
+        ("human", 0),
     );
     assert_eq!(at, 503);
     let bad = replay(&nudged);
@@ -353,7 +365,38 @@ fn an_autonomous_flight_replays_from_its_wind_and_frames() {
         "sim/inputs",
         1000,
         |v: &serde_json::Value| v["wind"].as_array().is_some_and(|w| w.len() == 3),
-        "wind",
+        ("wind", 0),
+    );
+    let bad = replay(&nudged);
+    assert_eq!(bad.status.code(), Some(1), "{}", text(&bad));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A WMR drive (`wmr_fig5_11_corner`: the sonar steers it clear of a
+/// corner) records its operator force, packet fates and sonar ranges and
+/// replays from them; one sonar range nudged by 1 mm makes it differ.
+#[test]
+fn a_wmr_drive_replays_from_its_hand_packets_and_sonar() {
+    let dir = scratch("replay-wmr");
+    let file = dir.join("wmr.mcap");
+    let out = common::sim_recording(&dir, "wmr_fig5_11_corner", 4, 3.0, &file);
+    assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
+    let ok = replay(&file);
+    let log = text(&ok);
+    assert!(ok.status.success(), "{log}");
+    assert!(
+        log.contains("re-run from its 3000 steps of recorded inputs"),
+        "{log}"
+    );
+    let nudged = dir.join("nudged.mcap");
+    nudge(
+        &file,
+        &nudged,
+        "sim/inputs",
+        1000,
+        |v: &serde_json::Value| v["ranges"].as_array().is_some_and(|r| r.len() == 3),
+        // The side sonar, 0.6 m from the wall (inside the field's 1 m).
+        ("ranges", 2),
     );
     let bad = replay(&nudged);
     assert_eq!(bad.status.code(), Some(1), "{}", text(&bad));

@@ -1,7 +1,7 @@
 //! The exogenous inputs of a lockstep run, step by step ("the tape"):
 //! what the seeded models outside the control code produced, namely the
 //! operator's hand force, the network's deliveries, the motion-capture
-//! frames handed to the estimator, and the wind.
+//! frames handed to the estimator, the sonar readings, and the wind.
 //!
 //! A live run records them ([`Deck::record`]). `teleop replay` plays them
 //! back in the models' place ([`Deck::play`]), so the same scenario code
@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 use std::fmt;
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 
 use crate::channel::Channel;
 
@@ -40,7 +40,8 @@ impl TapeFrame {
 /// The inputs of one lockstep step.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepInputs {
-    /// The operator's force on the device \[N\], if the master ticked.
+    /// The operator's force on the device \[N\], if the master ticked (a
+    /// planar device's third component is 0).
     pub human: Option<[f64; 3]>,
     /// The wind force on the vehicle \[N\], if the plant stepped.
     pub wind: Option<[f64; 3]>,
@@ -50,6 +51,8 @@ pub struct StepInputs {
     pub down: Vec<u64>,
     /// Motion-capture frames handed to the estimator, in order.
     pub frames: Vec<TapeFrame>,
+    /// The sonar ranges \[m\], if a reading came this step.
+    pub ranges: Option<[f64; 3]>,
 }
 
 /// The recorded inputs of a run.
@@ -59,9 +62,30 @@ pub struct Tape {
     pub dt: f64,
     /// Each step's inputs, from step 0.
     pub steps: Vec<StepInputs>,
-    /// Packets the channel models lost, master → slave and slave → master
-    /// (the summary reports them; no delivery shows them).
-    pub lost: [u64; 2],
+    /// What the summary reports of each channel model that no delivery
+    /// shows, master → slave and slave → master.
+    pub links: [LinkSummary; 2],
+}
+
+/// What a run's summary reports of a channel model beyond its deliveries.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LinkSummary {
+    /// Packets the loss model dropped.
+    pub lost: u64,
+    /// Mean separation of the fresh arrivals \[s\] (exact arrival times,
+    /// finer than a step), if there were two.
+    pub fresh_separation: Option<f64>,
+}
+
+impl LinkSummary {
+    /// The summary of `channel`'s statistics.
+    pub fn of<P: Copy>(channel: &Channel<P>) -> Self {
+        let s = channel.stats();
+        Self {
+            lost: s.lost,
+            fresh_separation: s.fresh_separation.mean(),
+        }
+    }
 }
 
 /// Which way a packet travels.
@@ -127,17 +151,36 @@ impl fmt::Display for TapeError {
 
 impl std::error::Error for TapeError {}
 
+/// A three-number input of a step.
 #[derive(Clone, Copy)]
-enum Force {
+enum Slot {
     Human,
     Wind,
+    Ranges,
 }
 
-impl Force {
+impl Slot {
     fn name(self) -> &'static str {
         match self {
             Self::Human => "human",
             Self::Wind => "wind",
+            Self::Ranges => "ranges",
+        }
+    }
+
+    fn get(self, s: &StepInputs) -> Option<[f64; 3]> {
+        match self {
+            Self::Human => s.human,
+            Self::Wind => s.wind,
+            Self::Ranges => s.ranges,
+        }
+    }
+
+    fn of(self, s: &mut StepInputs) -> &mut Option<[f64; 3]> {
+        match self {
+            Self::Human => &mut s.human,
+            Self::Wind => &mut s.wind,
+            Self::Ranges => &mut s.ranges,
         }
     }
 }
@@ -223,29 +266,29 @@ impl<'a> Deck<'a> {
         }
     }
 
-    fn force(
-        &mut self,
-        what: Force,
-        live: impl FnOnce() -> Vector3<f64>,
-    ) -> Result<Vector3<f64>, TapeError> {
+    /// `slot` this step: `live()`'s (recorded), or the tape's.
+    fn slot(&mut self, slot: Slot, live: impl FnOnce() -> Option<[f64; 3]>) -> Option<[f64; 3]> {
         if self.playing() {
-            let v = self.now().and_then(|s| match what {
-                Force::Human => s.human,
-                Force::Wind => s.wind,
-            });
-            return v.map(Vector3::from).ok_or(TapeError::Missing {
-                step: self.step,
-                what: what.name(),
-            });
+            return self.now().and_then(|s| slot.get(s));
         }
         let v = live();
         if let Some(s) = self.recording() {
-            *match what {
-                Force::Human => &mut s.human,
-                Force::Wind => &mut s.wind,
-            } = Some([v.x, v.y, v.z]);
+            *slot.of(s) = v;
         }
-        Ok(v)
+        v
+    }
+
+    /// A force this step, which a played tape must hold.
+    fn force(
+        &mut self,
+        slot: Slot,
+        live: impl FnOnce() -> [f64; 3],
+    ) -> Result<[f64; 3], TapeError> {
+        let step = self.step;
+        self.slot(slot, || Some(live())).ok_or(TapeError::Missing {
+            step,
+            what: slot.name(),
+        })
     }
 
     /// The operator's force this step: `live()`, or the tape's.
@@ -253,12 +296,30 @@ impl<'a> Deck<'a> {
         &mut self,
         live: impl FnOnce() -> Vector3<f64>,
     ) -> Result<Vector3<f64>, TapeError> {
-        self.force(Force::Human, live)
+        self.force(Slot::Human, || live().into()).map(Vector3::from)
+    }
+
+    /// A planar operator's force this step: `live()`, or the tape's.
+    pub fn human2(
+        &mut self,
+        live: impl FnOnce() -> Vector2<f64>,
+    ) -> Result<Vector2<f64>, TapeError> {
+        self.force(Slot::Human, || {
+            let v = live();
+            [v.x, v.y, 0.0]
+        })
+        .map(|a| Vector2::new(a[0], a[1]))
     }
 
     /// The wind force this step: `live()`, or the tape's.
     pub fn wind(&mut self, live: impl FnOnce() -> Vector3<f64>) -> Result<Vector3<f64>, TapeError> {
-        self.force(Force::Wind, live)
+        self.force(Slot::Wind, || live().into()).map(Vector3::from)
+    }
+
+    /// The sonar ranges this step, if a reading came: `live()`'s, or the
+    /// tape's.
+    pub fn ranges(&mut self, live: impl FnOnce() -> Option<[f64; 3]>) -> Option<[f64; 3]> {
+        self.slot(Slot::Ranges, live)
     }
 
     /// The next motion-capture frame for the estimator this step:
@@ -301,16 +362,17 @@ impl<'a> Deck<'a> {
         seq
     }
 
-    /// The packets the channel models lost (`live` from the channels'
-    /// statistics, recorded), or the tape's.
-    pub fn lost(&mut self, live: [u64; 2]) -> [u64; 2] {
+    /// What the summary reports of the channel models, master → slave and
+    /// slave → master: `live` (the channels' statistics, recorded), or the
+    /// tape's.
+    pub fn links(&mut self, live: [LinkSummary; 2]) -> [LinkSummary; 2] {
         match &mut self.mode {
             Mode::Live => live,
             Mode::Record(t) => {
-                t.lost = live;
+                t.links = live;
                 live
             }
-            Mode::Play(t) => t.lost,
+            Mode::Play(t) => t.links,
         }
     }
 

@@ -1,15 +1,16 @@
 //! The MCAP form of a `teleop sim` run's recorded inputs (its
 //! [`Tape`]): channel `sim/inputs`, one JSON message per lockstep step
 //! (the operator's force, the wind, the packets delivered each way by
-//! number, the motion-capture frames the estimator took), and metadata
-//! `tape` (the step period and the packets the channel models lost).
+//! number, the motion-capture frames the estimator took, the sonar
+//! ranges), and metadata `tape` (the step period, and per channel model
+//! the packets it lost and the mean separation of fresh arrivals).
 //! `teleop replay` reads it back exactly and plays it in the models'
 //! place.
 
 use std::collections::BTreeMap;
 
 use serde_json::{Value, json};
-use teleop_sim::tape::{StepInputs, Tape, TapeFrame};
+use teleop_sim::tape::{LinkSummary, StepInputs, Tape, TapeFrame};
 
 use crate::replay::json_tokens::Fields;
 
@@ -40,8 +41,10 @@ pub fn schema() -> Value {
             "frame_position": {"type": "array", "items": vec(3)},
             "frame_attitude": {"type": "array", "items": vec(9),
                 "description": "rotation matrix, column-major"},
+            "ranges": opt3,
         },
-        "required": ["step", "human", "wind", "up", "down", "frame_t", "frame_position", "frame_attitude"],
+        "required": ["step", "human", "wind", "up", "down", "frame_t", "frame_position",
+            "frame_attitude", "ranges"],
     })
 }
 
@@ -57,16 +60,22 @@ pub fn step_json(k: u64, s: &StepInputs) -> Value {
         "frame_t": s.frames.iter().map(|f| f.t_capture).collect::<Vec<_>>(),
         "frame_position": s.frames.iter().map(|f| f.position).collect::<Vec<_>>(),
         "frame_attitude": s.frames.iter().map(|f| f.attitude.to_vec()).collect::<Vec<_>>(),
+        "ranges": opt(s.ranges),
     })
 }
 
 /// The `tape` metadata of `t`.
 pub fn metadata(t: &Tape) -> BTreeMap<String, String> {
-    BTreeMap::from([
-        ("dt".to_owned(), format!("{:?}", t.dt)),
-        ("lost_up".to_owned(), t.lost[0].to_string()),
-        ("lost_down".to_owned(), t.lost[1].to_string()),
-    ])
+    let mut m = BTreeMap::from([("dt".to_owned(), format!("{:?}", t.dt))]);
+    for (way, l) in ["up", "down"].iter().zip(&t.links) {
+        m.insert(format!("lost_{way}"), l.lost.to_string());
+        // `{:?}` writes the shortest text that parses back to the value.
+        let sep = l
+            .fresh_separation
+            .map_or_else(|| "none".to_owned(), |v| format!("{v:?}"));
+        m.insert(format!("fresh_separation_{way}"), sep);
+    }
+    m
 }
 
 /// A `sim/inputs` message read back exactly: (step, inputs).
@@ -101,6 +110,7 @@ pub fn parse_step(text: &str) -> Option<(u64, StepInputs)> {
             up: ints("up")?,
             down: ints("down")?,
             frames,
+            ranges: opt("ranges")?,
         },
     ))
 }
@@ -115,10 +125,18 @@ pub fn read(meta: &BTreeMap<String, String>, messages: &[Vec<u8>]) -> Result<Tap
     let dt: f64 = get("dt")?
         .parse()
         .map_err(|_| format!("`{TAPE_METADATA}.dt` is not a number"))?;
-    let lost = |k: &str| -> Result<u64, String> {
-        get(k)?
-            .parse()
-            .map_err(|_| format!("`{TAPE_METADATA}.{k}` is not a count"))
+    let link = |way: &str| -> Result<LinkSummary, String> {
+        let bad = |k: &str, what: &str| format!("`{TAPE_METADATA}.{k}_{way}` is not {what}");
+        let sep = get(&format!("fresh_separation_{way}"))?;
+        Ok(LinkSummary {
+            lost: get(&format!("lost_{way}"))?
+                .parse()
+                .map_err(|_| bad("lost", "a count"))?,
+            fresh_separation: match sep.as_str() {
+                "none" => None,
+                v => Some(v.parse().map_err(|_| bad("fresh_separation", "a number"))?),
+            },
+        })
     };
     let mut steps = Vec::with_capacity(messages.len());
     for (i, m) in messages.iter().enumerate() {
@@ -135,7 +153,7 @@ pub fn read(meta: &BTreeMap<String, String>, messages: &[Vec<u8>]) -> Result<Tap
     Ok(Tape {
         dt,
         steps,
-        lost: [lost("lost_up")?, lost("lost_down")?],
+        links: [link("up")?, link("down")?],
     })
 }
 
@@ -155,13 +173,23 @@ mod tests {
                 position: [1.0, 2.0, -1.5],
                 attitude: [0.6, 0.8, 0.0, -0.8, 0.6, 0.0, 0.0, 0.0, 1.0],
             }],
+            ranges: Some([0.5, 4.0, 1.25]),
         };
         let text = serde_json::to_string(&step_json(17, &s)).unwrap();
         assert_eq!(parse_step(&text), Some((17, s)));
         let t = Tape {
             dt: 1e-3,
             steps: vec![StepInputs::default()],
-            lost: [3, 4],
+            links: [
+                LinkSummary {
+                    lost: 3,
+                    fresh_separation: Some(0.1 + 0.2),
+                },
+                LinkSummary {
+                    lost: 4,
+                    fresh_separation: None,
+                },
+            ],
         };
         let msgs = vec![serde_json::to_vec(&step_json(0, &t.steps[0])).unwrap()];
         assert_eq!(read(&metadata(&t), &msgs), Ok(t.clone()));

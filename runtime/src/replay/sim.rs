@@ -3,12 +3,12 @@
 //! every channel (trace, `/tf`, `/scene`) and the summary compared byte
 //! for byte.
 //!
-//! A UAV teleoperation recording holds its exogenous inputs (`sim/inputs`:
-//! the operator's force, the packets each channel delivered, the
-//! motion-capture frames, the wind; see [`crate::record::tape`]), and the
-//! scenario is re-run with them played in the models' place. A scenario
-//! that does not record its inputs (the WMR and autonomous-flight ones) is
-//! re-run from its recorded config and seed, which regenerates them.
+//! A recording holds its exogenous inputs (`sim/inputs`: the operator's
+//! force, the packets each channel delivered, the motion-capture frames,
+//! the sonar ranges, the wind; see [`crate::record::tape`]), and the
+//! scenario is re-run with them played in the models' place. A recording
+//! without them (made before they were recorded) is re-run from its
+//! recorded config and seed, which regenerates them.
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -29,7 +29,7 @@ use crate::scenario::common::{RunConfig, Variant, max_after, schedule};
 use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::summary::{PacketCounts, Summary};
-use crate::tape::{Deck, Numbered, Tape, TapedChannel, Way};
+use crate::tape::{Deck, LinkSummary, Numbered, Tape, TapedChannel, Way};
 use crate::trace::Trace;
 
 /// Master → slave packet: the device position `q(k)` and the operator's
@@ -549,7 +549,10 @@ fn run(
         prev_v = v;
     }
     progress(1.0);
-    let [up_lost, down_lost] = deck.lost([up.channel().stats().lost, down.channel().stats().lost]);
+    let [up_link, down_link] = deck.links([
+        LinkSummary::of(up.channel()),
+        LinkSummary::of(down.channel()),
+    ]);
     let tally = Tally {
         min_passivity_margin: min_margin,
         min_storage_margin,
@@ -563,11 +566,11 @@ fn run(
         slave_watchdog_trips: slave_watchdog.trips(),
         mocap_rejected: rig.estimator.rejected(),
         master_to_slave: PacketCounts {
-            lost: up_lost,
+            lost: up_link.lost,
             ..up_counts
         },
         slave_to_master: PacketCounts {
-            lost: down_lost,
+            lost: down_link.lost,
             ..down_counts
         },
     };

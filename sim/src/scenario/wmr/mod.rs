@@ -13,7 +13,7 @@ use super::{Outcome, Progress, ScenarioError, ScenarioInfo};
 macro_rules! wmr_scenarios {
     ($( $fn:ident, $name:literal, $fig:literal, $desc:literal; )*) => {
         $(
-            #[doc = concat!("Run `", $name, "` (", $fig, "): ", $desc, ".")]
+            #[doc = concat!("Run `", $name, "` (", $fig, "): ", $desc, " (its inputs recorded in [`Outcome::tape`]).")]
             pub fn $fn(o: Option<&str>, seed: u64, p: Progress<'_>) -> Result<Outcome, ScenarioError> {
                 teleop::run(
                     $name,
@@ -22,6 +22,7 @@ macro_rules! wmr_scenarios {
                     o,
                     seed,
                     p,
+                    None,
                 )
             }
         )*
@@ -34,7 +35,17 @@ macro_rules! wmr_scenarios {
                     description: $desc,
                     default_config: include_str!(concat!("../../../../scenarios/", $name, ".toml")),
                     run: $fn,
-                    replay: None,
+                    replay: Some(|o, seed, tape, p| {
+                        teleop::run(
+                            $name,
+                            concat!($fig, ": ", $desc),
+                            include_str!(concat!("../../../../scenarios/", $name, ".toml")),
+                            o,
+                            seed,
+                            p,
+                            Some(tape),
+                        )
+                    }),
                 },
             )*
         ];

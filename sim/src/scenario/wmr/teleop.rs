@@ -56,8 +56,21 @@ use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::sensor::{RangefinderParams, Rangefinders};
 use crate::summary::{PacketCounts, Summary};
+use crate::tape::{Deck, LinkSummary, Numbered, Tape, TapedChannel, Way};
 use crate::trace::Trace;
 use crate::world::{Obstacle, World, WorldDesc};
+
+impl Numbered for MasterToSlave {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+}
+
+impl Numbered for SlaveToMaster {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+}
 
 /// `[loops]`: servo periods \[s\] (§5.1: 1 ms haptic, 2 ms WMR).
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -279,7 +292,9 @@ struct Margins {
     storage2: f64,
 }
 
-#[allow(clippy::too_many_lines)]
+/// The lockstep run: the exogenous inputs (operator, network fates, sonar
+/// readings) from the seeded models, recorded, or from `tape`.
+#[allow(clippy::too_many_lines, clippy::too_many_arguments)]
 pub(super) fn run(
     name: &str,
     description: &str,
@@ -287,11 +302,13 @@ pub(super) fn run(
     overrides: Option<&str>,
     seed: u64,
     progress: Progress<'_>,
+    tape: Option<&Tape>,
 ) -> Result<Outcome, ScenarioError> {
     let cfg: Config = config::load(default, overrides)?;
     cfg.run.validate()?;
     let mode = cfg.mode;
     let dt = cfg.loops.master;
+    let mut deck = tape.map_or_else(|| Deck::record(dt), Deck::play);
     let dts = cfg.loops.slave;
     let (mut ls, [master_id, slave_id]) =
         schedule([("master", cfg.loops.master), ("slave", cfg.loops.slave)])?;
@@ -320,14 +337,15 @@ pub(super) fn run(
     })?;
     let mut hand = hand_for(&cfg, seed)?;
     let (m2s, s2m) = (Direction::MasterToSlave, Direction::SlaveToMaster);
-    let mut up: Channel<MasterToSlave> =
-        Channel::new(cfg.link.master_to_slave.clone(), m2s.rng(seed))
-            .map_err(|e| invalid(m2s.key(), e))?;
-    let mut down: Channel<SlaveToMaster> =
+    let up: Channel<MasterToSlave> = Channel::new(cfg.link.master_to_slave.clone(), m2s.rng(seed))
+        .map_err(|e| invalid(m2s.key(), e))?;
+    let down: Channel<SlaveToMaster> =
         Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
             .map_err(|e| invalid(s2m.key(), e))?;
     let mut up_timer = up.send_timer();
     let mut down_timer = down.send_timer();
+    let mut up = TapedChannel::new(up, Way::Up);
+    let mut down = TapedChannel::new(down, Way::Down);
 
     let pspm_on = cfg.master.use_pspm;
     let w = sc.two_port_weight();
@@ -377,6 +395,7 @@ pub(super) fn run(
     let steps = (cfg.run.duration / dt).round() as u64;
 
     for i in 0..steps {
+        deck.step(i)?;
         let (t_ns, due) = ls.tick();
         let t = t_ns as f64 * 1e-9;
         let master_due = due.is_due(master_id);
@@ -385,7 +404,7 @@ pub(super) fn run(
         if master_due {
             let q = stick.q();
             let qd = stick.qd();
-            while let Some(pkt) = down.deliver(t) {
+            while let Some(pkt) = down.deliver(&mut deck, t)? {
                 down_counts.received += 1;
                 match master.receive(&pkt, &q) {
                     Ok(r) => {
@@ -397,24 +416,32 @@ pub(super) fn run(
             }
             let out = master.step(dt, &q, &qd);
             force = out.force;
-            human = hand.force(t, robot.state(), &q, &qd);
+            human = deck.human2(|| hand.force(t, robot.state(), &q, &qd))?;
             if up_timer.poll_secs(t) {
                 up_counts.sent += 1;
-                up.send(t, master.packet());
+                up.send(&deck, t, master.packet());
             }
         }
         // ---- slave, 500 Hz ----
         if slave_due {
             let s = *robot.state();
-            if let Some(r) = sonar
-                .sample(t, s.position(), s.phi, &world)
-                .map_err(|e| ScenarioError::Config(format!("sonar: {e:?}")))?
-            {
-                delta = field.render(&r.ranges).delta;
+            let mut refused = None;
+            let ranges = deck.ranges(|| match sonar.sample(t, s.position(), s.phi, &world) {
+                Ok(r) => r.map(|r| r.ranges),
+                Err(e) => {
+                    refused = Some(e);
+                    None
+                }
+            });
+            if let Some(e) = refused {
+                return Err(ScenarioError::Config(format!("sonar: {e:?}")));
+            }
+            if let Some(r) = ranges {
+                delta = field.render(&r).delta;
             }
             contact_delta = contact.delta(&world, &s);
             let meas = robot.measurement();
-            while let Some(pkt) = up.deliver(t) {
+            while let Some(pkt) = up.deliver(&mut deck, t)? {
                 up_counts.received += 1;
                 match slave.receive(&pkt, &meas) {
                     Ok(r) => {
@@ -428,7 +455,7 @@ pub(super) fn run(
             command = out.command;
             if down_timer.poll_secs(t) {
                 down_counts.sent += 1;
-                down.send(t, slave.packet());
+                down.send(&deck, t, slave.packet());
             }
         }
         // ---- accounting, where both loops just stepped ----
@@ -633,11 +660,15 @@ pub(super) fn run(
             (modulated_master + modulated_slave) as f64,
         );
     }
-    up_counts.lost = up.stats().lost;
-    down_counts.lost = down.stats().lost;
-    let ms = |s: &crate::channel::ChannelStats| s.fresh_separation.mean().unwrap_or(f64::NAN) * 1e3;
-    summary.figure("packet_interval_at_wmr_ms", ms(up.stats()));
-    summary.figure("packet_interval_at_master_ms", ms(down.stats()));
+    let [up_link, down_link] = deck.links([
+        LinkSummary::of(up.channel()),
+        LinkSummary::of(down.channel()),
+    ]);
+    up_counts.lost = up_link.lost;
+    down_counts.lost = down_link.lost;
+    let ms = |s: LinkSummary| s.fresh_separation.unwrap_or(f64::NAN) * 1e3;
+    summary.figure("packet_interval_at_wmr_ms", ms(up_link));
+    summary.figure("packet_interval_at_master_ms", ms(down_link));
     summary.packets.insert("master_to_slave".into(), up_counts);
     summary
         .packets
@@ -668,7 +699,7 @@ pub(super) fn run(
         trace,
         summary,
         figures,
-        tape: None,
+        tape: deck.finish(steps)?,
     })
 }
 
