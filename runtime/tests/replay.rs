@@ -345,60 +345,49 @@ fn a_sim_recording_replays_identically_and_an_altered_row_is_found() {
     assert!(log.contains("differs at trace #100"), "{log}");
 }
 
-/// An autonomous flight (`uav_robust`: wind, 5 % mass error) records its
-/// wind and motion-capture frames and replays from them; the wind at one
-/// step nudged by 1 mN makes it differ.
-#[test]
-fn an_autonomous_flight_replays_from_its_wind_and_frames() {
-    let dir = scratch("replay-robust");
-    let file = dir.join("robust.mcap");
-    let out = common::sim_recording(&dir, "uav_robust", 5, 2.0, &file);
+/// Record `seconds` of `scenario` (seed `seed`): it replays from its
+/// recorded inputs, and the `n`-th number of `field` in the first
+/// `sim/inputs` message from step 1000 on that has it nudged by 1e-3
+/// makes it differ.
+fn replays_from_inputs_and_a_nudge_differs(
+    scenario: &str,
+    seed: u64,
+    seconds: f64,
+    (field, n): (&str, usize),
+) {
+    let dir = scratch(&format!("replay-{scenario}"));
+    let file = dir.join("rec.mcap");
+    let out = common::sim_recording(&dir, scenario, seed, seconds, &file);
     assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
     let ok = replay(&file);
     let log = text(&ok);
     assert!(ok.status.success(), "{log}");
-    assert!(log.contains("steps of recorded inputs"), "{log}");
-    let nudged = dir.join("nudged.mcap");
-    nudge(
-        &file,
-        &nudged,
-        "sim/inputs",
-        1000,
-        |v: &serde_json::Value| v["wind"].as_array().is_some_and(|w| w.len() == 3),
-        ("wind", 0),
+    let steps = (seconds * 1000.0).round();
+    assert!(
+        log.contains(&format!("re-run from its {steps} steps of recorded inputs")),
+        "{log}"
     );
+    let nudged = dir.join("nudged.mcap");
+    let has = |v: &serde_json::Value| v[field].as_array().is_some_and(|a| a.len() > n);
+    nudge(&file, &nudged, "sim/inputs", 1000, has, (field, n));
     let bad = replay(&nudged);
     assert_eq!(bad.status.code(), Some(1), "{}", text(&bad));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// An autonomous flight (`uav_robust`: wind, 5 % mass error) records its
+/// wind and motion-capture frames and replays from them; the wind at one
+/// step nudged by 1 mN makes it differ.
+#[test]
+fn an_autonomous_flight_replays_from_its_wind_and_frames() {
+    replays_from_inputs_and_a_nudge_differs("uav_robust", 5, 2.0, ("wind", 0));
+}
+
 /// A WMR drive (`wmr_fig5_11_corner`: the sonar steers it clear of a
 /// corner) records its operator force, packet fates and sonar ranges and
-/// replays from them; one sonar range nudged by 1 mm makes it differ.
+/// replays from them; the side sonar's range (0.6 m from the wall, inside
+/// the field's 1 m) nudged by 1 mm makes it differ.
 #[test]
 fn a_wmr_drive_replays_from_its_hand_packets_and_sonar() {
-    let dir = scratch("replay-wmr");
-    let file = dir.join("wmr.mcap");
-    let out = common::sim_recording(&dir, "wmr_fig5_11_corner", 4, 3.0, &file);
-    assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
-    let ok = replay(&file);
-    let log = text(&ok);
-    assert!(ok.status.success(), "{log}");
-    assert!(
-        log.contains("re-run from its 3000 steps of recorded inputs"),
-        "{log}"
-    );
-    let nudged = dir.join("nudged.mcap");
-    nudge(
-        &file,
-        &nudged,
-        "sim/inputs",
-        1000,
-        |v: &serde_json::Value| v["ranges"].as_array().is_some_and(|r| r.len() == 3),
-        // The side sonar, 0.6 m from the wall (inside the field's 1 m).
-        ("ranges", 2),
-    );
-    let bad = replay(&nudged);
-    assert_eq!(bad.status.code(), Some(1), "{}", text(&bad));
-    let _ = std::fs::remove_dir_all(&dir);
+    replays_from_inputs_and_a_nudge_differs("wmr_fig5_11_corner", 4, 3.0, ("ranges", 2));
 }
