@@ -113,3 +113,36 @@ pub fn sim_recording(
         .output()
         .unwrap()
 }
+
+/// Why a finished run's failure is the host's, not the code's: the one
+/// failing check is the storage inequality (4.39), whose 1 mJ slack is
+/// the sampled spring's leak over one 1 ms period, and the master loop
+/// stalled for 5 periods or more (a force held five times as long leaks
+/// some 25 times as much). `None` if anything else failed, or the master
+/// kept its deadlines. `out` is the run's report directory.
+pub fn stalled_storage(out: &Path) -> Option<String> {
+    let summary = json(&out.join("summary.json"));
+    let failing: Vec<&str> = summary["checks"]
+        .as_array()?
+        .iter()
+        .filter(|c| c["passed"] != true)
+        .filter_map(|c| c["name"].as_str())
+        .collect();
+    if failing != ["storage_margin_J"] {
+        return None;
+    }
+    let loops = json(&out.join("loops.json"));
+    let master = loops["loops"]
+        .as_array()?
+        .iter()
+        .find(|l| l["name"] == "master")?;
+    let stall_ns = master["lateness"]["max_ns"].as_u64()?;
+    (stall_ns >= 5_000_000).then(|| {
+        format!(
+            "storage_margin_J {} failed after a {:.1} ms master stall ({} missed periods)",
+            check(&summary, "storage_margin_J")["value"],
+            stall_ns as f64 * 1e-6,
+            master["missed"]
+        )
+    })
+}
