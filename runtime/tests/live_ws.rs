@@ -31,36 +31,6 @@ fn free_addr() -> SocketAddr {
     l.local_addr().unwrap()
 }
 
-/// Python 3 with `modules` importable, each installed with pip (PyPI
-/// package of the same name) if missing; panics with what to do if that
-/// is impossible.
-fn python_with(modules: &[&str]) -> &'static str {
-    for m in modules {
-        let has = || {
-            Command::new("python3")
-                .args(["-c", &format!("import {m}")])
-                .output()
-                .is_ok_and(|o| o.status.success())
-        };
-        if has() {
-            continue;
-        }
-        let pip = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", m])
-            .output();
-        let why = match &pip {
-            Ok(o) => text(o),
-            Err(e) => format!("cannot run python3: {e}"),
-        };
-        assert!(
-            has(),
-            "this test needs Python 3 with the PyPI package `{m}` \
-             (`python3 -m pip install {m}`), and installing it failed:\n{why}"
-        );
-    }
-    "python3"
-}
-
 fn start_run(ns: &str, dir: &Path, duration: &str, extra: &[&str]) -> Child {
     Command::new(teleop())
         .args(["run", "--duration", duration, "--namespace", ns, "--out"])
@@ -355,7 +325,7 @@ fn check_stream(r: &serde_json::Value, topic: &str) {
 
 #[test]
 fn live_view_streams_the_recorded_channels_to_a_websocket_client() {
-    let py = python_with(&["websockets", "mcap"]);
+    let py = common::python_with(&[("websockets", "websockets"), ("mcap", "mcap")]);
     let dir = scratch("stream");
     let file = dir.join("run.mcap");
     let addr = free_addr().to_string();
@@ -434,7 +404,7 @@ fn live_view_streams_the_recorded_channels_to_a_websocket_client() {
 
 #[test]
 fn a_client_that_stops_reading_never_holds_up_the_recorder() {
-    let py = python_with(&["websockets"]);
+    let py = common::python_with(&[("websockets", "websockets")]);
     let dir = scratch("stall");
     let addr = free_addr().to_string();
     let ns = format!("livestall{}", std::process::id());

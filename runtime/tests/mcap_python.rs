@@ -17,36 +17,9 @@ fn scratch(name: &str) -> PathBuf {
     common::scratch("mcap", name)
 }
 
-/// Python 3 with the PyPI package `package` (imported as `module`),
-/// installed with pip if it is missing; panics with what to do if that is
-/// impossible.
-fn python_with(module: &str, package: &str) -> &'static str {
-    let has = || {
-        Command::new("python3")
-            .args(["-c", &format!("import {module}")])
-            .output()
-            .is_ok_and(|o| o.status.success())
-    };
-    if !has() {
-        let pip = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", package])
-            .output();
-        let why = match &pip {
-            Ok(o) => text(o),
-            Err(e) => format!("cannot run python3: {e}"),
-        };
-        assert!(
-            has(),
-            "this test needs Python 3 with the PyPI package `{package}` \
-             (`python3 -m pip install {package}`), and installing it failed:\n{why}"
-        );
-    }
-    "python3"
-}
-
 /// Python 3 with the `mcap` package.
 fn python_with_mcap() -> &'static str {
-    python_with("mcap.reader", "mcap")
+    common::python_with(&[("mcap.reader", "mcap")])
 }
 
 /// Parses every `/tf` and `/scene` message into Foxglove's own published
@@ -91,8 +64,10 @@ print(json.dumps(counts))
 
 /// [`FOXGLOVE_PY`] on `path`.
 fn foxglove_check(path: &Path) -> std::process::Output {
-    python_with_mcap();
-    let py = python_with("foxglove_schemas_protobuf", "foxglove-schemas-protobuf");
+    let py = common::python_with(&[
+        ("mcap.reader", "mcap"),
+        ("foxglove_schemas_protobuf", "foxglove-schemas-protobuf"),
+    ]);
     Command::new(py)
         .args(["-c", FOXGLOVE_PY])
         .arg(path)

@@ -206,3 +206,51 @@ impl FlightCore {
         self.estimator.rejected()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use teleop_sim::scenario::uav::teleop::{TELEOP, load_config};
+    use teleop_topics::Header;
+
+    /// `uav_teleop`'s flight stack hovering at the start, a frame each
+    /// tick; at tick 20 `bad` is the trajectory read (or nothing). The
+    /// commands of every tick and the counts.
+    fn fly(bad: Option<VpState>) -> (Vec<UavCommand>, FlightCoreCounts) {
+        let cfg = load_config(TELEOP, None).unwrap();
+        let start = Vector3::from(cfg.start);
+        let mut core = FlightCore::new(cfg.backstepping, cfg.estimator, start, 0.0).unwrap();
+        let dt = cfg.loops.backstepping;
+        let mut commands = Vec::new();
+        for k in 1..=40u64 {
+            let t = k as f64 * dt;
+            let frame = MocapFrame {
+                t,
+                position: start,
+                attitude: Rotation3::identity(),
+            };
+            let desired = (k == 20).then_some(bad).flatten();
+            let out = core.tick(t, dt, &[frame], MocapEnd::Drained, desired.as_ref());
+            commands.push(out.command);
+        }
+        (commands, core.counts())
+    }
+
+    /// A non-finite trajectory is refused and counted, and the UAV flies
+    /// on exactly as if none had come (it holds where it is).
+    #[test]
+    fn a_nan_trajectory_is_refused_and_the_uav_holds() {
+        let (none, ok) = fly(None);
+        let nan = VpState {
+            header: Header { seq: 1, t_ns: 0 },
+            x: [f64::NAN, 0.0, -1.0],
+            ..Default::default()
+        };
+        let (refused, counts) = fly(Some(nan));
+        // Without any trajectory the ticks past DESIRED_TIMEOUT count as
+        // stale (and hold) in both runs; the NaN one adds exactly one.
+        assert_eq!(counts.bad_desired, ok.bad_desired + 1, "{counts:?}");
+        assert_eq!(refused, none);
+        assert!(refused.iter().all(|c| c.thrust.is_finite()));
+    }
+}

@@ -270,3 +270,68 @@ impl VpCore {
         &self.watchdog
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use teleop_sim::scenario::uav::teleop::{TELEOP, load_config};
+    use teleop_topics::Header;
+
+    /// `uav_teleop`'s virtual point, the master pushing 3 cm north, fed a
+    /// valid estimate every tick; `nan_at` replaces the estimate at that
+    /// tick by one with a NaN position, and none arrives after it. The
+    /// speed `|ṗ|` after `ticks` ticks.
+    fn drive(ticks: u64, nan_at: Option<u64>) -> (f64, VpCoreCounts) {
+        let cfg = load_config(TELEOP, None).unwrap();
+        let mut core = VpCore::new(&VpSettings::of(&cfg), 0.0).unwrap();
+        let mut speed = 0.0;
+        for k in 1..=ticks {
+            let t = k as f64 * cfg.loops.virtual_point;
+            let mut e = UavEstimateSample {
+                header: Header {
+                    seq: k,
+                    t_ns: nanos(t),
+                },
+                position: cfg.start,
+                valid: 1,
+                ..Default::default()
+            };
+            let estimate = match nan_at {
+                Some(n) if k == n => {
+                    e.position[0] = f64::NAN;
+                    Some(e)
+                }
+                Some(n) if k > n => None,
+                _ => Some(e),
+            };
+            let packet = UpPacket {
+                seq: k,
+                origin_t_ns: nanos(t),
+                sample: [0.03, 0.0, 0.0],
+                flags: 0,
+            };
+            let out = core.tick(t, estimate.as_ref(), &[packet]);
+            speed = v3(&out.state.p_dot).norm();
+        }
+        (speed, core.counts())
+    }
+
+    /// A NaN estimate is refused and counted, and the virtual point stops
+    /// following `q(k)` (the slave's safe state): 1 s later it has slowed
+    /// to a fraction of the speed it keeps with valid estimates.
+    #[test]
+    fn a_nan_estimate_stops_the_virtual_point() {
+        let (moving, good) = drive(150, None);
+        let (stopping, bad) = drive(150, Some(50));
+        assert_eq!(good.bad_inputs, 0);
+        assert!(bad.bad_inputs >= 1, "{bad:?}");
+        assert!(
+            moving > 0.01,
+            "the pushed virtual point moves: {moving} m/s"
+        );
+        assert!(
+            stopping < 0.2 * moving,
+            "stopped {stopping} m/s vs following {moving} m/s"
+        );
+    }
+}

@@ -146,3 +146,33 @@ pub fn stalled_storage(out: &Path) -> Option<String> {
         )
     })
 }
+
+/// Python 3 with each `(module, package)` importable, the PyPI `package`
+/// installed with pip where `module` is missing; panics with what to do
+/// if that is impossible.
+pub fn python_with(modules: &[(&str, &str)]) -> &'static str {
+    for (module, package) in modules {
+        let has = || {
+            std::process::Command::new("python3")
+                .args(["-c", &format!("import {module}")])
+                .output()
+                .is_ok_and(|o| o.status.success())
+        };
+        if has() {
+            continue;
+        }
+        let pip = std::process::Command::new("python3")
+            .args(["-m", "pip", "install", "--quiet", package])
+            .output();
+        let why = match &pip {
+            Ok(o) => output_text(o),
+            Err(e) => format!("cannot run python3: {e}"),
+        };
+        assert!(
+            has(),
+            "this test needs Python 3 with the PyPI package `{package}` \
+             (`python3 -m pip install {package}`), and installing it failed:\n{why}"
+        );
+    }
+    "python3"
+}

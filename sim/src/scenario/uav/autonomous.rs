@@ -66,13 +66,13 @@ pub const FIGURE_EIGHT: &str = include_str!("../../../../scenarios/uav_figure_ei
 /// Default configuration of `uav_robust`.
 pub const ROBUST: &str = include_str!("../../../../scenarios/uav_robust.toml");
 
-const UAV_FIGURE_EIGHT: Variant = Variant {
+pub(super) const UAV_FIGURE_EIGHT: Variant = Variant {
     name: "uav_figure_eight",
     description: "Fig. 5.17: autonomous figure-8, hover start",
     default: FIGURE_EIGHT,
 };
 
-const UAV_ROBUST: Variant = Variant {
+pub(super) const UAV_ROBUST: Variant = Variant {
     name: "uav_robust",
     description: "Figure-8 with 5 % mass error and wind (§4.2.2)",
     default: ROBUST,
@@ -87,34 +87,14 @@ pub fn run_figure_eight(
     run(&UAV_FIGURE_EIGHT, o, seed, p, None)
 }
 
-/// Run `uav_figure_eight` from the recorded inputs `tape`.
-pub fn replay_figure_eight(
-    o: Option<&str>,
-    seed: u64,
-    tape: &Tape,
-    p: Progress<'_>,
-) -> Result<Outcome, ScenarioError> {
-    run(&UAV_FIGURE_EIGHT, o, seed, p, Some(tape))
-}
-
 /// Run `uav_robust` (its inputs recorded in [`Outcome::tape`]).
 pub fn run_robust(o: Option<&str>, seed: u64, p: Progress<'_>) -> Result<Outcome, ScenarioError> {
     run(&UAV_ROBUST, o, seed, p, None)
 }
 
-/// Run `uav_robust` from the recorded inputs `tape`.
-pub fn replay_robust(
-    o: Option<&str>,
-    seed: u64,
-    tape: &Tape,
-    p: Progress<'_>,
-) -> Result<Outcome, ScenarioError> {
-    run(&UAV_ROBUST, o, seed, p, Some(tape))
-}
-
 /// The lockstep run: the exogenous inputs (motion capture, wind) from the
 /// seeded models, recorded, or from `tape`.
-fn run(
+pub(super) fn run(
     v: &Variant,
     overrides: Option<&str>,
     seed: u64,

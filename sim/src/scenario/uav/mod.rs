@@ -14,7 +14,7 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "haptic teleoperation toward a virtual obstacle, 0.25-0.35 s RTT, 90 % loss",
         default_config: teleop::TELEOP,
         run: teleop::run_teleop,
-        replay: Some(teleop::replay_teleop),
+        replay: Some(|o, seed, tape, p| teleop::run(&teleop::UAV_TELEOP, o, seed, p, Some(tape))),
     },
     ScenarioInfo {
         name: "uav_link_loss",
@@ -22,7 +22,9 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "teleoperation with the link cut: hold, land, deliberate re-engage",
         default_config: teleop::LINK_LOSS,
         run: teleop::run_link_loss,
-        replay: Some(teleop::replay_link_loss),
+        replay: Some(|o, seed, tape, p| {
+            teleop::run(&teleop::UAV_LINK_LOSS, o, seed, p, Some(tape))
+        }),
     },
     ScenarioInfo {
         name: "uav_figure_eight",
@@ -30,7 +32,9 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "autonomous figure-8 by backstepping through 200 ms Vicon latency",
         default_config: autonomous::FIGURE_EIGHT,
         run: autonomous::run_figure_eight,
-        replay: Some(autonomous::replay_figure_eight),
+        replay: Some(|o, seed, tape, p| {
+            autonomous::run(&autonomous::UAV_FIGURE_EIGHT, o, seed, p, Some(tape))
+        }),
     },
     ScenarioInfo {
         name: "uav_robust",
@@ -38,6 +42,8 @@ pub static SCENARIOS: &[ScenarioInfo] = &[
         description: "figure-8 with 5 % mass error and wind: ultimately bounded error",
         default_config: autonomous::ROBUST,
         run: autonomous::run_robust,
-        replay: Some(autonomous::replay_robust),
+        replay: Some(|o, seed, tape, p| {
+            autonomous::run(&autonomous::UAV_ROBUST, o, seed, p, Some(tape))
+        }),
     },
 ];

@@ -179,13 +179,13 @@ pub const TELEOP: &str = include_str!("../../../../scenarios/uav_teleop.toml");
 /// Default configuration of `uav_link_loss`.
 pub const LINK_LOSS: &str = include_str!("../../../../scenarios/uav_link_loss.toml");
 
-const UAV_TELEOP: Variant = Variant {
+pub(super) const UAV_TELEOP: Variant = Variant {
     name: "uav_teleop",
     description: "Fig. 5.18: UAV haptic teleoperation toward a virtual obstacle, 0.25-0.35 s RTT",
     default: TELEOP,
 };
 
-const UAV_LINK_LOSS: Variant = Variant {
+pub(super) const UAV_LINK_LOSS: Variant = Variant {
     name: "uav_link_loss",
     description: "UAV teleoperation with the link cut: hold, land, deliberate re-engage",
     default: LINK_LOSS,
@@ -196,16 +196,6 @@ pub fn run_teleop(o: Option<&str>, seed: u64, p: Progress<'_>) -> Result<Outcome
     run(&UAV_TELEOP, o, seed, p, None)
 }
 
-/// Run `uav_teleop` from the recorded inputs `tape`.
-pub fn replay_teleop(
-    o: Option<&str>,
-    seed: u64,
-    tape: &Tape,
-    p: Progress<'_>,
-) -> Result<Outcome, ScenarioError> {
-    run(&UAV_TELEOP, o, seed, p, Some(tape))
-}
-
 /// Run `uav_link_loss` (its inputs recorded in [`Outcome::tape`]).
 pub fn run_link_loss(
     o: Option<&str>,
@@ -213,16 +203,6 @@ pub fn run_link_loss(
     p: Progress<'_>,
 ) -> Result<Outcome, ScenarioError> {
     run(&UAV_LINK_LOSS, o, seed, p, None)
-}
-
-/// Run `uav_link_loss` from the recorded inputs `tape`.
-pub fn replay_link_loss(
-    o: Option<&str>,
-    seed: u64,
-    tape: &Tape,
-    p: Progress<'_>,
-) -> Result<Outcome, ScenarioError> {
-    run(&UAV_LINK_LOSS, o, seed, p, Some(tape))
 }
 
 /// The `link_state` column's code of a watchdog state.
@@ -282,7 +262,7 @@ pub const COLUMNS: &[(&str, &str)] = &[
 #[allow(clippy::too_many_lines)]
 /// The lockstep run: the exogenous inputs (operator, network fates,
 /// motion capture, wind) from the seeded models, recorded, or from `tape`.
-fn run(
+pub(super) fn run(
     v: &Variant,
     overrides: Option<&str>,
     seed: u64,
