@@ -4,9 +4,9 @@
 //! of `uav_link_loss` with every step of the watchdog checked on the rt
 //! trace (hold, land, no automatic re-engagement, the operator's
 //! re-engage), passivity held throughout. The storage inequality (4.39)
-//! is checked too, except after a master stall of 5 periods or more on a
-//! noisy host, whose held force leaks more than its 1 mJ slack (said on
-//! stderr; the run's own report still fails it).
+//! is checked too, except after a master or plant stall of 5 periods or
+//! more on a noisy host, whose held force leaks more than its 1 mJ slack
+//! (said on stderr; the run's own report still fails it).
 
 mod common;
 

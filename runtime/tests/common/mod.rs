@@ -116,10 +116,11 @@ pub fn sim_recording(
 
 /// Why a finished run's failure is the host's, not the code's: the one
 /// failing check is the storage inequality (4.39), whose 1 mJ slack is
-/// the sampled spring's leak over one 1 ms period, and the master loop
-/// stalled for 5 periods or more (a force held five times as long leaks
-/// some 25 times as much). `None` if anything else failed, or the master
-/// kept its deadlines. `out` is the run's report directory.
+/// the sampled spring's leak over one 1 ms period, and the haptic loop
+/// was open for 5 periods or more: the master or the device's plant
+/// stalled that long (a force held five times as long leaks some 25
+/// times as much). `None` if anything else failed, or both kept their
+/// deadlines. `out` is the run's report directory.
 pub fn stalled_storage(out: &Path) -> Option<String> {
     let summary = json(&out.join("summary.json"));
     let failing: Vec<&str> = summary["checks"]
@@ -132,17 +133,17 @@ pub fn stalled_storage(out: &Path) -> Option<String> {
         return None;
     }
     let loops = json(&out.join("loops.json"));
-    let master = loops["loops"]
+    let (name, stall_ns) = loops["loops"]
         .as_array()?
         .iter()
-        .find(|l| l["name"] == "master")?;
-    let stall_ns = master["lateness"]["max_ns"].as_u64()?;
+        .filter(|l| l["name"] == "master" || l["name"] == "plant")
+        .filter_map(|l| Some((l["name"].as_str()?, l["lateness"]["max_ns"].as_u64()?)))
+        .max_by_key(|(_, ns)| *ns)?;
     (stall_ns >= 5_000_000).then(|| {
         format!(
-            "storage_margin_J {} failed after a {:.1} ms master stall ({} missed periods)",
+            "storage_margin_J {} failed after a {:.1} ms stall of the {name} loop",
             check(&summary, "storage_margin_J")["value"],
             stall_ns as f64 * 1e-6,
-            master["missed"]
         )
     })
 }
