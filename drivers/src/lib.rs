@@ -2,8 +2,9 @@
 //! simulated backends (features `sim` and `hil`, the default: in-process
 //! in lockstep, or through the plant's iceoryx2 topics in real time), real
 //! protocol drivers behind cargo features (`maxbotix`, `vicon`, `asctec`,
-//! `mavlink`, `openhaptics`; `real` = all of them), and the choice of
-//! backend per device from the run's TOML ([`select`], feature `hil`).
+//! `mavlink`, `openhaptics`, `pioneer`; `real` = all of them), and the
+//! choice of backend per device from the run's TOML ([`select`], feature
+//! `hil`).
 //!
 //! The traits follow embedded-hal: each device has an associated error
 //! type whose [`Error::kind`] maps to the shared [`ErrorKind`], and every
@@ -35,7 +36,9 @@ pub mod mavlink;
 pub mod maxbotix;
 #[cfg(feature = "openhaptics")]
 pub mod openhaptics;
-#[cfg(any(feature = "maxbotix", feature = "asctec"))]
+#[cfg(feature = "pioneer")]
+pub mod pioneer;
+#[cfg(any(feature = "maxbotix", feature = "asctec", feature = "pioneer"))]
 pub mod serial;
 #[cfg(feature = "vicon")]
 pub mod vicon;
@@ -46,7 +49,8 @@ pub mod vicon;
         feature = "maxbotix",
         feature = "vicon",
         feature = "asctec",
-        feature = "mavlink"
+        feature = "mavlink",
+        feature = "pioneer"
     )
 ))]
 pub(crate) mod testutil;
