@@ -13,5 +13,22 @@
 //! - [`codec`]: packet framing and checksum, client commands, the `SYNC2`
 //!   identification, the standard SIP, the wrapping position and heading
 //!   counters. Pure, allocation-free, tested on its own.
+//! - [`Pioneer`]: the driver. It implements [`MobileBase`] in kinematic
+//!   mode (ν m/s, ω rad/s, sent as `VEL` mm/s and `RVEL` degrees/s) and
+//!   [`RangeFinder`] over the SIP sonar ring (three sensors, each the
+//!   nearest of a configured set of ring sonars). One object, one
+//!   lifecycle: both traits share the port and the SIP stream.
+//!
+//! [`MobileBase`]: crate::MobileBase
+//! [`RangeFinder`]: crate::RangeFinder
 
 pub mod codec;
+mod driver;
+
+#[cfg(test)]
+mod fake;
+
+pub use driver::{
+    ARCOS_WATCHDOG, ConfigError, Counters, DeviceName, MAX_NU, MAX_OMEGA, Pioneer, PioneerConfig,
+    PioneerError, SENSORS,
+};
