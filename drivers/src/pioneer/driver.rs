@@ -640,7 +640,15 @@ impl Pioneer {
             let Some(port) = self.port.as_mut() else {
                 return Err(self.link_error(LinkError::Disconnected));
             };
-            let n = serial::drain(port.as_mut(), &mut buf)
+            // Ask first: `serialport`'s read of an empty port allocates
+            // its time-out error. A failing ask (a hang-up) goes to the
+            // read, which names it.
+            let room = match port.bytes_to_read() {
+                Ok(0) => break,
+                Ok(k) => buf.len().min(k as usize),
+                Err(_) => buf.len(),
+            };
+            let n = serial::drain(port.as_mut(), &mut buf[..room])
                 .map_err(|error| PioneerError::Link { device, error })?;
             self.counters.bytes_in += n as u64;
             let mut rest = &buf[..n];
@@ -660,7 +668,7 @@ impl Pioneer {
                     break;
                 }
             }
-            if n < buf.len() {
+            if n == 0 {
                 break;
             }
         }
