@@ -10,9 +10,11 @@
 //! another process turns the pings off (`sd-notify` 0.5 checks it, and
 //! accepts it unset); no `NOTIFY_SOCKET` is a silent no-op.
 //!
-//! The child is `runtime/examples/notify_child.rs` (built here with cargo,
-//! since `--test notify_protocol` does not build examples); [`ChildSpec`]
-//! is the one place to point this at `teleop run` instead.
+//! The child is the runtime crate's test binary `teleop-notify-child`
+//! (`runtime/src/bin/teleop-notify-child.rs`), which `cargo test` builds
+//! with this test and names in `CARGO_BIN_EXE_teleop-notify-child`; its
+//! doc comment says why it is a binary. [`ChildSpec`] is the one place to
+//! point this at `teleop run` instead.
 //!
 //! Timing: the watchdog is 400 ms (a check every 200 ms); every wait has a
 //! generous deadline and nothing asserts a latency. The windows in which
@@ -25,7 +27,6 @@ use std::os::unix::net::UnixDatagram;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::OnceLock;
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -66,63 +67,13 @@ fn child(stall: bool) -> ChildSpec {
         args.extend(["--stall-after".to_string(), STALL_AFTER.to_string()]);
     }
     ChildSpec {
-        program: example_exe("notify_child"),
+        program: PathBuf::from(env!("CARGO_BIN_EXE_teleop-notify-child")),
         args,
         stalled_loop: "beta",
         ready_line: "ready: ",
         healthy_report: "no loop stalled",
         no_watchdog_report: "no watchdog",
         stalled_exit_code: 2,
-    }
-}
-
-/// Builds an example of this package with the profile and target
-/// directory of this test binary (`target/<profile>/deps/<test>`), once.
-/// (Cargo releases its build lock before it runs the tests.)
-fn example_exe(name: &str) -> PathBuf {
-    static BUILT: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    let built = BUILT.get_or_init(|| {
-        let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
-        let profile_dir = exe
-            .parent()
-            .and_then(Path::parent)
-            .ok_or(format!("no target/<profile> above {}", exe.display()))?;
-        let target_dir = profile_dir
-            .parent()
-            .ok_or(format!("no target dir above {}", profile_dir.display()))?;
-        let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
-            Some("debug") => "dev",
-            Some(p) => p,
-            None => return Err(format!("bad profile dir {}", profile_dir.display())),
-        };
-        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| env!("CARGO").into());
-        // The features of `cargo test --workspace --all-features` (.ci/run),
-        // which has built the example already: then this is a no-op.
-        let out = Command::new(cargo)
-            .args(["build", "--quiet", "--workspace", "--all-features"])
-            .args(["--example", name])
-            .args(["--profile", profile])
-            .arg("--target-dir")
-            .arg(target_dir)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .map_err(|e| format!("running cargo build --example {name}: {e}"))?;
-        if !out.status.success() {
-            return Err(format!(
-                "cargo build --example {name} failed:\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            ));
-        }
-        let path = profile_dir.join("examples").join(name);
-        if path.is_file() {
-            Ok(path)
-        } else {
-            Err(format!("cargo built no {}", path.display()))
-        }
-    });
-    match built {
-        Ok(p) => p.clone(),
-        Err(e) => panic!("{e}"),
     }
 }
 

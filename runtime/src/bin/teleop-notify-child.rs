@@ -4,11 +4,25 @@
 //! SIGTERM or SIGINT. Prints the supervisor's report and exits 0, or 2 if a
 //! loop stalled.
 //!
-//! `cargo run -p teleop-runtime --example notify_child -- [--period-ms P] [--stall-after N]`
+//! `cargo run -p teleop-runtime --bin teleop-notify-child -- [--period-ms P] [--stall-after N]`
 //!
 //! `--stall-after N`: `beta` stops beating after N beats (its thread keeps
 //! cycling, as a loop stuck in its body would look to the supervisor).
 //! Used by `runtime/tests/notify_protocol.rs`.
+//!
+//! Why a `[[bin]]` of the runtime crate and not an example: `cargo test`
+//! builds every binary of the package before its integration tests and
+//! gives them its path (`CARGO_BIN_EXE_teleop-notify-child`), with the
+//! test's own profile and features; an example is not built by `cargo test
+//! --test notify_protocol`, and the test had to run `cargo build` itself,
+//! which on a fresh clone recompiled zenoh and the runtime under another
+//! feature unification while the tests waited. Why not the test binary
+//! re-executing itself in a child mode: this is a plain program with its
+//! own `main`, so its stdout, exit code and signal handling are its own,
+//! not libtest's (which prints its own lines, runs the test on a thread of
+//! its own and would count the do-nothing child-mode test as one passed).
+//! The cost: `cargo install teleop-runtime` installs it beside `teleop`;
+//! it only needs a notify socket and touches nothing else.
 
 use std::ops::ControlFlow;
 use std::process::ExitCode;
@@ -126,7 +140,7 @@ fn main() -> ExitCode {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(2),
         Err(e) => {
-            eprintln!("notify_child: {e}");
+            eprintln!("teleop-notify-child: {e}");
             ExitCode::FAILURE
         }
     }
