@@ -352,11 +352,16 @@ fn sim_wmr_recording_has_the_3d_view() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Linux's `/dev/full` fails every write with ENOSPC; missing, the test
+/// fails saying so rather than pass without writing anything.
+#[cfg(target_os = "linux")]
 #[test]
 fn sim_recording_to_a_full_disk_names_the_file() {
-    if !Path::new("/dev/full").exists() {
-        return;
-    }
+    assert!(
+        Path::new("/dev/full").exists(),
+        "this test records to /dev/full, which is missing: create it with \
+         `mknod -m 666 /dev/full c 1 7`"
+    );
     let dir = scratch("full");
     let cfg = dir.join("short.toml");
     std::fs::write(&cfg, "[run]\nduration = 2.0\n").unwrap();

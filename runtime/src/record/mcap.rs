@@ -307,12 +307,18 @@ mod tests {
         assert_eq!(names, ["git", "config"]);
     }
 
+    /// Linux's `/dev/full` fails every write with ENOSPC. Missing (a
+    /// minimal container's `/dev`), the test fails saying so rather than
+    /// pass without writing anything.
+    #[cfg(target_os = "linux")]
     #[test]
     fn a_full_disk_is_an_error_naming_the_file() {
         let path = Path::new("/dev/full");
-        if !path.exists() {
-            return;
-        }
+        assert!(
+            path.exists(),
+            "this test writes to /dev/full, which is missing: create it with \
+             `mknod -m 666 /dev/full c 1 7`"
+        );
         let mut f = match McapFile::create(path) {
             Ok(f) => f,
             Err(e) => {
