@@ -1,11 +1,11 @@
 //! MCAP recordings of `teleop sim` and `teleop run`, opened with Python's
-//! `mcap` reader (PyPI package `mcap`, installed here with pip if
-//! missing): the channels, their JSON Schemas, message counts, JSON that
-//! decodes, log times that never step back per channel, and the metadata
-//! (config, git revision). The 3-D channels parse strictly as Foxglove's
-//! own published message definitions (`foxglove-schemas-protobuf`). A
-//! recording to a full disk (`/dev/full`) ends with an error naming the
-//! file.
+//! `mcap` reader (PyPI package `mcap`, installed into the tests' Python
+//! virtual environment if missing: `common::python_with`): the channels,
+//! their JSON Schemas, message counts, JSON that decodes, log times that
+//! never step back per channel, and the metadata (config, git revision).
+//! The 3-D channels parse strictly as Foxglove's own published message
+//! definitions (`foxglove-schemas-protobuf`). A recording to a full disk
+//! (`/dev/full`) ends with an error naming the file.
 
 mod common;
 

@@ -148,32 +148,109 @@ pub fn stalled_storage(out: &Path) -> Option<String> {
     })
 }
 
-/// Python 3 with each `(module, package)` importable, the PyPI `package`
-/// installed with pip where `module` is missing; panics with what to do
-/// if that is impossible.
+/// The tests' Python: a virtual environment of its own, the one `.ci/run`
+/// makes, so PyPI packages install there even where the system's Python is
+/// externally managed (PEP 668, as Debian's is). It is `$TELEOP_TEST_VENV`
+/// if set (`.ci/run` exports it), else `<target dir>/ci-venv`.
+pub fn test_venv() -> PathBuf {
+    match std::env::var_os("TELEOP_TEST_VENV") {
+        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
+        _ => Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .parent()
+            .expect("CARGO_TARGET_TMPDIR is <target dir>/tmp")
+            .join("ci-venv"),
+    }
+}
+
+/// Runs `python` with `args`; `Err` with what it said unless it succeeded.
+fn run_python(python: &Path, args: &[&str]) -> Result<(), String> {
+    match std::process::Command::new(python).args(args).output() {
+        Ok(o) if o.status.success() => Ok(()),
+        Ok(o) => Err(output_text(&o)),
+        Err(e) => Err(format!("cannot run {}: {e}", python.display())),
+    }
+}
+
+/// The Python of [`test_venv`], with each `(module, package)` importable:
+/// the venv is made with `python3 -m venv` if it has no working pip, and
+/// the PyPI `package` installed with its pip where `module` is missing.
+/// Panics with what to install if that is impossible. A lock file beside
+/// the venv keeps tests running at once (threads or processes) from
+/// making or installing into it together.
 pub fn python_with(modules: &[(&str, &str)]) -> &'static str {
-    for (module, package) in modules {
-        let has = || {
-            std::process::Command::new("python3")
-                .args(["-c", &format!("import {module}")])
-                .output()
-                .is_ok_and(|o| o.status.success())
+    let venv = test_venv();
+    let python = venv.join("bin").join("python");
+    let mut lock_path = venv.clone().into_os_string();
+    lock_path.push(".lock");
+    let lock_path = PathBuf::from(lock_path);
+    if let Some(dir) = lock_path.parent() {
+        std::fs::create_dir_all(dir).unwrap_or_else(|e| panic!("creating {}: {e}", dir.display()));
+    }
+    let lock = std::fs::File::create(&lock_path)
+        .unwrap_or_else(|e| panic!("creating {}: {e}", lock_path.display()));
+    lock.lock()
+        .unwrap_or_else(|e| panic!("locking {}: {e}", lock_path.display()));
+
+    if let Err(why) = run_python(&python, &["-m", "pip", "--version"]) {
+        // A venv that `python3 -m venv` left half made (Debian without
+        // python3-venv makes bin/python, then fails on ensurepip).
+        if venv.join("pyvenv.cfg").is_file() {
+            std::fs::remove_dir_all(&venv)
+                .unwrap_or_else(|e| panic!("removing the broken venv {}: {e}", venv.display()));
+        }
+        let made = std::process::Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .output();
+        let made = match &made {
+            Ok(o) => output_text(o),
+            Err(e) => {
+                format!("cannot run python3 ({e}): install Python 3 (apt-get install python3)")
+            }
         };
-        if has() {
+        if let Err(after) = run_python(&python, &["-m", "pip", "--version"]) {
+            panic!(
+                "this test needs a Python virtual environment at {} (`python3 -m venv`; on \
+                 Debian the package python3-venv: apt-get install python3-venv), and making \
+                 it failed.\nbefore: {why}\npython3 -m venv: {made}\nafter: {after}",
+                venv.display()
+            );
+        }
+    }
+
+    for (module, package) in modules {
+        let import = format!("import {module}");
+        if run_python(&python, &["-c", &import]).is_ok() {
             continue;
         }
-        let pip = std::process::Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet", package])
-            .output();
-        let why = match &pip {
-            Ok(o) => output_text(o),
-            Err(e) => format!("cannot run python3: {e}"),
-        };
-        assert!(
-            has(),
-            "this test needs Python 3 with the PyPI package `{package}` \
-             (`python3 -m pip install {package}`), and installing it failed:\n{why}"
+        let pip = run_python(
+            &python,
+            &[
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                package,
+            ],
         );
+        if let Err(why) = run_python(&python, &["-c", &import]) {
+            panic!(
+                "this test needs the PyPI package `{package}` in the venv {} (`{} -m pip \
+                 install {package}`), and installing it failed:\npip: {}\nimport {module}: {why}",
+                venv.display(),
+                python.display(),
+                pip.err().unwrap_or_else(|| "succeeded".into()),
+            );
+        }
     }
-    "python3"
+    drop(lock);
+
+    static PYTHON: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    PYTHON.get_or_init(|| {
+        python
+            .to_str()
+            .unwrap_or_else(|| panic!("the venv's path {} is not UTF-8", python.display()))
+            .to_string()
+    })
 }
