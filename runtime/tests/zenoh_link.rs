@@ -26,25 +26,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// `dir/<ca>/` holds a CA and a certificate `name` signed by it.
 fn cert(dir: &Path, ca: &str, name: &str) -> (String, String, String) {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/make-certs.sh");
-    let d = dir.join(ca);
-    let out = Command::new("bash")
-        .arg(&script)
-        .arg(&d)
-        .arg(name)
-        .output()
-        .expect("bash and openssl");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let p = |f: String| d.join(f).to_string_lossy().into_owned();
-    (
-        p("ca.pem".into()),
-        p(format!("{name}.pem")),
-        p(format!("{name}.key")),
-    )
+    common::make_cert(&dir.join(ca), name)
 }
 
 fn free_port() -> u16 {

@@ -7,8 +7,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ExitStatus};
 use std::time::{Duration, Instant};
 
-/// The `teleop` binary under test.
+/// The `teleop` binary under test (and, once per test process, core
+/// dumps allowed for the children that run it: see [`allow_core_dumps`]).
 pub fn teleop() -> &'static str {
+    static CORES: std::sync::Once = std::sync::Once::new();
+    CORES.call_once(allow_core_dumps);
     env!("CARGO_BIN_EXE_teleop")
 }
 
@@ -21,25 +24,113 @@ pub fn scratch(what: &str, name: &str) -> PathBuf {
 }
 
 /// Wait for `c` at most `secs` (a hung process fails the test instead of
-/// hanging CI); its status and its captured output.
+/// hanging CI); its status and what a failure message needs: how it ended
+/// (its signal by name when it was killed, and where its core file is),
+/// the last lines of its stdout and stderr.
 pub fn finish(mut c: Child, what: &str, secs: u64) -> (ExitStatus, String) {
     let deadline = Instant::now() + Duration::from_secs(secs);
+    let pid = c.id();
     loop {
         if let Some(status) = c.try_wait().unwrap() {
             let out = c.wait_with_output().unwrap();
             let text = format!(
-                "{what}: {status}\n--- stdout\n{}\n--- stderr\n{}",
-                String::from_utf8_lossy(&out.stdout),
-                String::from_utf8_lossy(&out.stderr)
+                "{what}: {}\n--- stdout (last {TAIL} lines)\n{}\n--- stderr (last {TAIL} lines)\n{}",
+                ended(status, Some(pid)),
+                tail(&out.stdout),
+                tail(&out.stderr)
             );
             return (status, text);
         }
         if Instant::now() > deadline {
             let _ = c.kill();
-            panic!("{what} did not end within {secs} s");
+            let out = c.wait_with_output().unwrap();
+            panic!(
+                "{what} did not end within {secs} s\n--- stderr (last {TAIL} lines)\n{}",
+                tail(&out.stderr)
+            );
         }
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// Lines of a child's output kept in a failure message.
+const TAIL: usize = 40;
+
+fn tail(bytes: &[u8]) -> String {
+    let text = String::from_utf8_lossy(bytes);
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(TAIL)..].join("\n")
+}
+
+/// How a child ended: its exit code, or its signal by name and where the
+/// kernel put its core file (`/proc/sys/kernel/core_pattern`).
+fn ended(status: ExitStatus, pid: Option<u32>) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    let Some(sig) = status.signal() else {
+        return status.to_string();
+    };
+    // SAFETY: strsignal returns a pointer to a static or thread-local
+    // string, valid until the next call on this thread; copied at once.
+    let name = unsafe { std::ffi::CStr::from_ptr(libc::strsignal(sig)) }
+        .to_string_lossy()
+        .into_owned();
+    let pattern = std::fs::read_to_string("/proc/sys/kernel/core_pattern").unwrap_or_default();
+    let pattern = pattern.trim();
+    let core = if !status.core_dumped() {
+        "no core file was written (is `ulimit -c` 0?)".to_owned()
+    } else if let Some(handler) = pattern.strip_prefix('|') {
+        format!("core dumped to the handler `{handler}` (e.g. `coredumpctl list`)")
+    } else {
+        let cwd = std::env::current_dir().unwrap_or_default();
+        let pid = pid.map_or("<pid>".to_owned(), |p| p.to_string());
+        let file = pattern.replace("%p", &pid);
+        let uses_pid = std::fs::read_to_string("/proc/sys/kernel/core_uses_pid")
+            .is_ok_and(|s| s.trim() == "1");
+        let file = if uses_pid && !pattern.contains("%p") {
+            format!("{file}.{pid}")
+        } else {
+            file
+        };
+        format!("core dumped: {}", cwd.join(file).display())
+    };
+    format!("killed by signal {sig} ({name}); {core}")
+}
+
+/// Let this process's children write core files (`RLIMIT_CORE` raised
+/// to its hard limit, unlimited for root), so a crash in a process-level
+/// test leaves its core.
+pub fn allow_core_dumps() {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: a plain struct passed by pointer for the calls' duration.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_CORE, &mut limit) == 0 {
+            limit.rlim_cur = limit.rlim_max;
+            libc::setrlimit(libc::RLIMIT_CORE, &limit);
+        }
+    }
+}
+
+/// `dir/` holds a CA (`ca.pem`, made on first use) and a certificate
+/// `name` signed by it (`name.pem`, `name.key`), by
+/// `scripts/make-certs.sh`: (CA, certificate, key) paths.
+pub fn make_cert(dir: &Path, name: &str) -> (String, String, String) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/make-certs.sh");
+    let out = std::process::Command::new("bash")
+        .arg(&script)
+        .arg(dir)
+        .arg(name)
+        .output()
+        .expect("bash and openssl");
+    assert!(out.status.success(), "{}", output_text(&out));
+    let p = |f: String| dir.join(f).to_string_lossy().into_owned();
+    (
+        p("ca.pem".into()),
+        p(format!("{name}.pem")),
+        p(format!("{name}.key")),
+    )
 }
 
 /// A report file as JSON.
@@ -81,13 +172,14 @@ pub const LINK_CUT_CHECKS: [&str; 8] = [
     "reengaged_after_button",
 ];
 
-/// A finished command's status and output, for a failure message.
+/// A finished command's status (its signal and core file when it was
+/// killed) and the last lines of its output, for a failure message.
 pub fn output_text(o: &std::process::Output) -> String {
     format!(
-        "{}\n--- stdout\n{}\n--- stderr\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
+        "{}\n--- stdout (last {TAIL} lines)\n{}\n--- stderr (last {TAIL} lines)\n{}",
+        ended(o.status, None),
+        tail(&o.stdout),
+        tail(&o.stderr)
     )
 }
 
