@@ -288,7 +288,7 @@ impl Loop {
             self.next_master_send =
                 t + self.rng.range(self.net.separation.0, self.net.separation.1);
         }
-        let slave_tick = self.tick % 2 == 0;
+        let slave_tick = self.tick.is_multiple_of(2);
         if slave_tick {
             self.delta = env(&self.wmr, t);
             let state = self.wmr.state();
@@ -316,7 +316,7 @@ impl Loop {
         for i in 0..2 {
             self.human_work[i] += f[i] * dq[i];
         }
-        if self.tick % 2 == 0 {
+        if self.tick.is_multiple_of(2) {
             let dphi = self.wmr.advance(SLAVE_DT, &self.slave_cmd);
             if self.mode.is_dynamic() {
                 self.env_work_omega += self.delta[1] * dphi;
