@@ -1,5 +1,6 @@
 //! The 2-DOF linear master joystick of (3.5), `h_i q̈_i = c_i + f_i`, with
-//! the physical friction a real device adds (dissipative only).
+//! the physical friction a real device adds and the mechanical end stops of
+//! its travel (both dissipative only).
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -20,7 +21,10 @@ use super::friction_axis::FrictionAxis;
 /// friction and stiction `0.06 N` (the Phantom Desktop's quoted backdrive
 /// friction) on `q₂` only, where the thesis observed it (ch. 5.1: "`q₂` does
 /// not return to zero ... due to the friction for the `q₂`-DOF"); `q₁` is
-/// frictionless, as (3.5) assumes.
+/// frictionless, as (3.5) assumes. End stops at `q₁ = ±60 mm` and `q₂ =
+/// ±80 mm`: the Phantom Desktop's 120 mm depth (the gas pedal pushes
+/// towards and away from the user) and 160 mm width (the steering wheel
+/// moves left and right) of its 160 × 120 × 120 mm workspace.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct JoystickParams {
@@ -32,6 +36,9 @@ pub struct JoystickParams {
     pub coulomb: [f64; 2],
     /// Static friction to break away from rest, N (`>= coulomb`).
     pub stiction: [f64; 2],
+    /// Half travel of each axis, m: rigid, inelastic end stops at
+    /// `q_i = ±travel_i` (`inf`: none, the bare (3.5)).
+    pub travel: [f64; 2],
 }
 
 impl Default for JoystickParams {
@@ -41,6 +48,7 @@ impl Default for JoystickParams {
             damping: [0.01, 0.01],
             coulomb: [0.0, 0.06],
             stiction: [0.0, 0.06],
+            travel: [0.06, 0.08],
         }
     }
 }
@@ -53,6 +61,12 @@ impl JoystickParams {
             non_negative("joystick.damping", self.damping[i])?;
             non_negative("joystick.coulomb", self.coulomb[i])?;
             non_negative("joystick.stiction", self.stiction[i])?;
+            if self.travel[i].is_nan() || self.travel[i] <= 0.0 {
+                return Err(ParamError::new(
+                    "joystick.travel",
+                    "must be > 0 (inf = no end stops)",
+                ));
+            }
             if self.stiction[i] < self.coulomb[i] {
                 return Err(ParamError::new(
                     "joystick.stiction",
@@ -94,6 +108,13 @@ pub struct JoystickInput {
 /// The master joystick (3.5), integrated in closed form per axis (see
 /// [`FrictionAxis`]): exact for any `dt`, so the energy balance `Δ(½hq̇²) =
 /// ∫(c+f)q̇ - dissipation` holds to round-off.
+///
+/// The end stops are rigid and inelastic: a step that would carry `q_i`
+/// past `±travel_i` ends on the stop with no outward velocity. Such a step
+/// only removes energy: with the force `F` held over the step, the
+/// free motion has `Δ(½hq̇²) ≤ F Δq_free`, and the stopped one has
+/// `Δ(½hq̇²) ≤ 0 ≤ F Δq` (F outward) or `≤ F Δq_free ≤ F Δq` (F inward), so
+/// `∫(c+f)q̇` still bounds the kinetic energy change from above.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joystick {
     params: JoystickParams,
@@ -139,8 +160,20 @@ impl Joystick {
         for i in 0..2 {
             let force = input.control[i] + input.human[i];
             let m = self.params.axis(i).advance(self.state.qd[i], force, dt);
+            // Before the stops clamp it: an overflowing motion is refused.
+            if !(m.displacement.is_finite() && m.velocity.is_finite()) {
+                return Err(PlantError::NonFiniteState);
+            }
             next.q[i] += m.displacement;
             next.qd[i] = m.velocity;
+            let limit = self.params.travel[i];
+            if next.q[i] > limit {
+                next.q[i] = limit;
+                next.qd[i] = next.qd[i].min(0.0);
+            } else if next.q[i] < -limit {
+                next.q[i] = -limit;
+                next.qd[i] = next.qd[i].max(0.0);
+            }
         }
         if !all_finite(next.q.iter().chain(next.qd.iter())) {
             return Err(PlantError::NonFiniteState);
@@ -203,8 +236,45 @@ mod tests {
             damping: [damping; 2],
             coulomb: [0.0; 2],
             stiction: [0.0; 2],
+            travel: [f64::INFINITY; 2],
             ..JoystickParams::default()
         }
+    }
+
+    #[test]
+    fn end_stops_hold_the_travel_and_only_dissipate() {
+        // Pushed outward by a constant force, each axis ends on its stop,
+        // at rest; without stops it keeps going.
+        let push = JoystickInput {
+            control: Vector2::new(0.5, -0.5),
+            human: Vector2::zeros(),
+        };
+        let mut j = Joystick::new(JoystickParams::default()).unwrap();
+        let mut free = Joystick::new(frictionless(0.01)).unwrap();
+        let mut work = 0.0;
+        for _ in 0..2000 {
+            let q0 = j.q();
+            j.step(0.001, &push).unwrap();
+            free.step(0.001, &push).unwrap();
+            work += push.control.dot(&(j.q() - q0));
+            assert!(j.q()[0] <= 0.06 && j.q()[1] >= -0.08);
+            // Passive: the kinetic energy never exceeds the work put in.
+            assert!(j.kinetic_energy() <= work + 1e-15);
+        }
+        assert_eq!(j.q(), Vector2::new(0.06, -0.08));
+        assert_eq!(j.qd(), Vector2::zeros());
+        assert!(free.q()[0] > 0.5, "{:?}", free.q());
+        // Pulled back inward, it leaves the stop at once.
+        let pull = JoystickInput {
+            control: -push.control,
+            human: Vector2::zeros(),
+        };
+        j.step(0.001, &pull).unwrap();
+        assert!(j.q()[0] < 0.06 && j.qd()[0] < 0.0);
+        assert!(j.q()[1] > -0.08 && j.qd()[1] > 0.0);
+        let mut p = JoystickParams::default();
+        p.travel[0] = 0.0;
+        assert_eq!(p.validate().unwrap_err().field, "joystick.travel");
     }
 
     #[test]

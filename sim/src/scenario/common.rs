@@ -6,6 +6,11 @@ use serde::Deserialize;
 use super::ScenarioError;
 use crate::clock::{Lockstep, LoopId, MultiRate, ns_from_secs};
 
+/// Bound of every PSPM scenario's `pspm_deficit_J` check \[J\]: Algorithm
+/// 1 never leaves energy uncovered by the reservoir (`E(k) ≥ 0` in (2.4):
+/// 0 J in theory), up to round-off.
+pub const PSPM_DEFICIT_BOUND: f64 = 1e-12;
+
 /// One scenario of a family that shares its run function: the name, the
 /// description and the default config it runs with.
 #[derive(Debug, Clone, Copy)]

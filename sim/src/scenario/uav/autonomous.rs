@@ -185,7 +185,8 @@ pub(super) fn run(
     let settle = cfg.checks.settle_time;
     summary.at_most(
         "tracking_error_after_settle_m",
-        "Th. 4.1 (exponential) / §4.2.2 (ultimately bounded)",
+        "Th. 4.1 (exponential) / §4.2.2 (ultimately bounded) [bound: 2-3x the value \
+         measured at seed 1, see the scenario TOML]",
         max_after(&t, &err, settle),
         cfg.checks.max_error_after_settle,
     );
@@ -194,7 +195,7 @@ pub(super) fn run(
         let late = max_after(&t, &err, cfg.run.duration - 2.0);
         summary.at_most(
             "error_decay_ratio",
-            "Th. 4.1: e → 0 exponentially",
+            "Th. 4.1: e → 0 exponentially [bound: 2-3x the value measured at seed 1]",
             late / early,
             cfg.checks.decay_ratio,
         );
@@ -208,7 +209,7 @@ pub(super) fn run(
     );
     summary.at_least(
         "robustness_alpha_margin",
-        "(4.23): α ≥ b e_m⁻¹ + b² e_m⁻¹² (2εb + k)/(4εγ) for the mass error",
+        "(4.23): α ≥ b e_m⁻¹ + b² e_m⁻¹² (2εb + k)/(4εγ) for the mass error [bound: theory]",
         cfg.backstepping.alpha - robust.alpha_required,
         0.0,
     );

@@ -25,7 +25,7 @@ use crate::figure::{Panel, Shape};
 use crate::operator::{HandModel, OperatorSpec, RandomOperator};
 use crate::plant::{Phantom, PhantomInput, PhantomParams};
 use crate::rng::Rng;
-use crate::scenario::common::{RunConfig, Variant, max_after, schedule};
+use crate::scenario::common::{PSPM_DEFICIT_BOUND, RunConfig, Variant, max_after, schedule};
 use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::summary::{PacketCounts, Summary};
@@ -540,6 +540,7 @@ pub(super) fn run(
         min_uav_clearance,
         pspm_modulated: master.pspm().stats().modulated,
         pspm_accepted: master.pspm().stats().accepted,
+        pspm_deficit: Some(master.pspm().stats().deficit),
         master_energy_final: master.energy(),
         master_saturations: master.stats().saturations,
         link_cut_dropped: cut_dropped,
@@ -575,6 +576,10 @@ pub struct Tally {
     pub pspm_modulated: u64,
     /// Receptions the master's PSPM accepted.
     pub pspm_accepted: u64,
+    /// Energy the master's PSPM reservoir could not cover \[J\]
+    /// ([`PspmStats::deficit`](teleop_control::pspm::PspmStats::deficit));
+    /// `None` when the run did not count it (then it is not checked).
+    pub pspm_deficit: Option<f64>,
     /// `E(N)` \[J\].
     pub master_energy_final: f64,
     /// Master ticks whose force was saturated.
@@ -632,16 +637,28 @@ pub fn report(
     };
     summary.at_least(
         "passivity_margin_J",
-        "Th. 4.2 i): ∫fᵀq̇ ≥ −(V_m(0) + E(0))",
+        "Th. 4.2 i): ∫fᵀq̇ ≥ −(V_m(0) + E(0)) [bound: theory]",
         tally.min_passivity_margin,
         0.0,
     );
     summary.at_least(
         "storage_margin_J",
-        "(4.39): ∫fᵀq̇ ≥ V_m(T) − V_m(0) + E(N) − E(0)",
+        "(4.39): ∫fᵀq̇ ≥ V_m(T) − V_m(0) + E(N) − E(0) [bound: theory ≥ 0, less the \
+         sampled-spring leak pending between receptions]",
         tally.min_storage_margin,
         -cfg.checks.storage_tolerance,
     );
+    match tally.pspm_deficit {
+        Some(d) if cfg.master.use_pspm => summary.at_most(
+            "pspm_deficit_J",
+            "Algorithm 1 (4.38): E(k) ≥ 0 at every reception, no energy left \
+             uncovered (theory: 0 J; bound 1e-12 J, round-off)",
+            d,
+            PSPM_DEFICIT_BOUND,
+        ),
+        Some(d) => summary.figure("pspm_deficit_J", d),
+        None => {}
+    }
     let mu_min = obstacles
         .as_slice()
         .iter()
@@ -650,7 +667,7 @@ pub fn report(
     if !obstacles.as_slice().is_empty() {
         summary.at_least(
             "vp_min_clearance_m",
-            "Prop. 1: the virtual point never within μ",
+            "Prop. 1: the virtual point never within μ [bound: theory]",
             tally.min_vp_clearance,
             0.0,
         );
@@ -667,7 +684,8 @@ pub fn report(
         .collect();
     summary.at_most(
         "uav_tracking_error_m",
-        "Th. 4.1: the UAV follows the virtual point",
+        "Th. 4.1: the UAV follows the virtual point [bound: 2-3x the value measured at \
+         seed 1]",
         max_after(&t, &engaged_err, cfg.checks.settle),
         cfg.checks.max_tracking_error,
     );
@@ -819,7 +837,7 @@ fn force_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, eta: f64) {
     if free_n > 0 {
         summary.at_most(
             "free_flight_force_rel_error",
-            "Th. 4.2 ii a): f → K₁ẋ/η",
+            "Th. 4.2 ii a): f → K₁ẋ/η [bound: 2-3x the value measured at seed 1]",
             free_err / free_n as f64,
             tol,
         );
@@ -828,7 +846,8 @@ fn force_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, eta: f64) {
     if contact_n > 0 {
         summary.at_most(
             "contact_force_rel_error",
-            "Th. 4.2 ii b): f → (K₁+2K)/η ∂φ/∂p",
+            "Th. 4.2 ii b): f → (K₁+2K)/η ∂φ/∂p [bound: 2-3x the free-flight value \
+             measured at seed 1]",
             contact_err / contact_n as f64,
             tol,
         );

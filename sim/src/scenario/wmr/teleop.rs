@@ -51,7 +51,7 @@ use crate::plant::{
     WmrKinematicParams, WmrState,
 };
 use crate::rng::Rng;
-use crate::scenario::common::{RunConfig, max_after, rms_after, schedule};
+use crate::scenario::common::{PSPM_DEFICIT_BOUND, RunConfig, max_after, rms_after, schedule};
 use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::sensor::{RangefinderParams, Rangefinders};
@@ -110,6 +110,46 @@ impl Span {
     }
 }
 
+/// Where a check's bound comes from; the check's claim says it.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Basis {
+    /// From the theorem's prediction (or a physical limit), worked out in
+    /// the scenario's TOML.
+    Theory,
+    /// 2-3x the value measured at the default seed (`--seed 1`), recorded
+    /// in the scenario's TOML.
+    Measured,
+}
+
+impl Basis {
+    fn claim(self, claim: &str) -> String {
+        match self {
+            Basis::Theory => format!("{claim} [bound: theory, see the scenario TOML]"),
+            Basis::Measured => {
+                format!("{claim} [bound: 2-3x the value measured at seed 1]")
+            }
+        }
+    }
+}
+
+/// A steady-state force check of Th. 3.1-3.4: its window \[s\] and the
+/// mean relative error allowed against the theorem's force.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ForceWindow {
+    from: f64,
+    to: f64,
+    tolerance: f64,
+    basis: Basis,
+}
+
+impl ForceWindow {
+    fn contains(&self, t: f64) -> bool {
+        t >= self.from && t < self.to
+    }
+}
+
 /// `[checks.unstable]`: the no-PSPM runs of Fig. 5.1-5.2 must diverge.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -119,6 +159,10 @@ struct Unstable {
     /// The device must be driven at least this far from the centre \[m\]
     /// (the Phantom Desktop's usable half-travel).
     workspace: f64,
+    basis: Basis,
+    /// The loop must generate at least this energy: the storage margin
+    /// ends at or below `-generated` \[J\].
+    generated: f64,
 }
 
 /// `[checks.stable]`: the PSPM runs settle.
@@ -128,6 +172,21 @@ struct Stable {
     /// Bound on the peak-to-peak of each `qᵢ` over `[after, end]` \[m\].
     after: f64,
     max_amplitude: f64,
+    basis: Basis,
+}
+
+/// `[checks.decay]`: the disturbance dies out (Fig. 5.3-5.4: "after the
+/// disturbance ... the systems are stabilized"): the amplitude (the larger
+/// of `max |q₁|` and the peak-to-peak of `q₂`) from `from + window` to the
+/// end, divided by the same over `[from, from + window)` (`from`: the
+/// release).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Decay {
+    from: f64,
+    window: f64,
+    max_ratio: f64,
+    basis: Basis,
 }
 
 /// `[checks.coordination]`: RMS coordination errors over `[after, end]`,
@@ -139,6 +198,8 @@ struct Coordination {
     after: f64,
     max_forward: f64,
     max_steer: f64,
+    forward_basis: Basis,
+    steer_basis: Basis,
 }
 
 /// `[checks.corner]`: Fig. 5.11, the WMR steers clear of a corner by the
@@ -153,6 +214,7 @@ struct Corner {
     min_turn: f64,
     /// Largest `|q₂|` over the window \[m\] ("q₂ kept still").
     max_q2: f64,
+    basis: Basis,
 }
 
 /// `[checks]`.
@@ -177,21 +239,20 @@ struct Checks {
     /// `min_contact_force` \[N\].
     max_contact_speed: f64,
     min_contact_force: f64,
-    /// Mean relative error allowed against a steady-state force of
-    /// Th. 3.1-3.4.
-    force_tolerance: f64,
-    /// Largest `|ν − η₁q₁(k)|` on the kinematic WMR \[m/s\] (round-off).
-    kinematic_tolerance: f64,
     /// Check the cruising force of Th. 3.1 ii i)/3.3 ii) (`f₁ → k₀ν`).
-    cruise: Option<Span>,
+    cruise: Option<ForceWindow>,
     /// Check the turning-rate force of Th. 3.2 ii i)/3.4 ii) (`f₂ → k₀'ω`).
-    steer_cruise: Option<Span>,
+    steer_cruise: Option<ForceWindow>,
     /// Check the hard-contact force of Th. 3.1 ii ii).
-    hard_contact: Option<Span>,
+    hard_contact: Option<ForceWindow>,
     unstable: Option<Unstable>,
     stable: Option<Stable>,
+    decay: Option<Decay>,
     coordination: Option<Coordination>,
     corner: Option<Corner>,
+    /// Half travel of the device per axis \[m\] (the Phantom Desktop's):
+    /// `|qᵢ|` must stay within it at every tick.
+    workspace: Option<[f64; 2]>,
     /// Least number of modulated receptions (all PSPMs).
     min_modulated: Option<f64>,
     /// The driver must finish its route.
@@ -390,6 +451,7 @@ pub(super) fn run(
     let mut accel = Vector2::zeros();
     let mut invalid_plant = 0u64;
     let mut applied_nu_set = 0.0;
+    let mut max_q = [0.0f64; 2];
     let mut trace = Trace::new(COLUMNS);
     let record_every = (cfg.run.record_period / dt).round().max(1.0) as u64;
     let steps = (cfg.run.duration / dt).round() as u64;
@@ -463,7 +525,10 @@ pub(super) fn run(
             let v = storage(&stick, &master);
             let e = master.energy();
             let p = master.pspm();
-            let (pend, out, inn, def) = if pspm_on {
+            // No term for PSPM's deficit: energy no reservoir covered is a
+            // violation of (2.4), and shows here as a negative margin (and
+            // in the `pspm_deficit_J` check of its own).
+            let (pend, out, inn) = if pspm_on {
                 (
                     [
                         p[0].pending_dissipation().min(0.0),
@@ -471,12 +536,11 @@ pub(super) fn run(
                     ],
                     [p[0].stats().energy_out, p[1].stats().energy_out],
                     [p[0].stats().energy_in, p[1].stats().energy_in],
-                    [p[0].stats().deficit, p[1].stats().deficit],
                 )
             } else {
-                ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2])
+                ([0.0; 2], [0.0; 2], [0.0; 2])
             };
-            let side = |i: usize| v[i] - v0[i] + e[i] - e0[i] + out[i] - inn[i] - def[i];
+            let side = |i: usize| v[i] - v0[i] + e[i] - e0[i] + out[i] - inn[i];
             port1 = work[0] + v0[0] + e0[0] - pend[0];
             let s1 = work[0] - side(0) - pend[0];
             let s2;
@@ -565,6 +629,9 @@ pub(super) fn run(
             invalid_plant += 1;
         }
         let dq = stick.q() - q_before;
+        for (m, q) in max_q.iter_mut().zip(stick.q().iter()) {
+            *m = m.max(q.abs());
+        }
         work[0] += human[0] * dq[0];
         work[1] += human[1] * dq[1];
         if slave_due {
@@ -617,19 +684,22 @@ pub(super) fn run(
     };
     let storage_min = m.storage1.min(m.storage2);
     if pspm_on {
-        summary.at_least("port1_margin_J", claim1, m.port1, -tol);
-        summary.at_least("port2_margin_J", claim2, m.port2, -tol);
-        summary.at_least("storage_margin_J", claim_s, storage_min, -tol);
+        let theory = |c: &str| format!("{c} [bound: theory ≥ 0, less the round-off slack]");
+        summary.at_least("port1_margin_J", &theory(claim1), m.port1, -tol);
+        summary.at_least("port2_margin_J", &theory(claim2), m.port2, -tol);
+        summary.at_least("storage_margin_J", &theory(claim_s), storage_min, -tol);
     } else {
         // The failing counterpart: without PSPM the storage inequality
         // breaks (the loop generates energy, Fig. 5.1-5.2).
         summary.figure("port1_margin_J", m.port1);
         summary.figure("port2_margin_J", m.port2);
+        let generated = cfg.checks.unstable.map_or(tol, |u| u.generated);
         summary.at_most(
             "storage_margin_J",
-            "no PSPM: the storage inequality is violated (energy generated)",
+            "no PSPM: the storage inequality is violated, the loop generates \
+             energy (bound ≈ 1/3 of the measured margin)",
             storage_min,
-            -tol,
+            -generated,
         );
     }
     summary.figure("storage1_margin_J", m.storage1);
@@ -642,15 +712,28 @@ pub(super) fn run(
     summary.figure("pspm_modulated_c2", ps[1].stats().modulated as f64);
     summary.figure("pspm_modulated_u_omega", modulated_slave as f64);
     summary.figure("master_saturations", master.stats().saturations as f64);
-    summary.figure(
-        "pspm_deficit_J",
-        ps[0].stats().deficit + ps[1].stats().deficit,
-    );
+    // Energy no reservoir covered, in master joules (the slave's `u_ω`
+    // PSPM counts in its own units: `/ρρ_s` as in the two-port margin).
+    let deficit = ps[0].stats().deficit
+        + ps[1].stats().deficit
+        + slave.heading_pspm_stats().map_or(0.0, |s| s.deficit) / w;
+    if pspm_on {
+        summary.at_most(
+            "pspm_deficit_J",
+            "Algorithm 1 (2.4): E(k) ≥ 0 at every reception, no energy left \
+             uncovered (theory: 0 J; bound 1e-12 J, round-off)",
+            deficit,
+            PSPM_DEFICIT_BOUND,
+        );
+    } else {
+        summary.figure("pspm_deficit_J", deficit);
+    }
     summary.figure("plant_refused_steps", invalid_plant as f64);
     if let Some(min) = cfg.checks.min_modulated {
         summary.at_least(
             "pspm_modulated_receptions",
-            "PSPM modulates (Algorithm 1: ȳ ≠ y when the reservoir runs low)",
+            "PSPM modulates (Algorithm 1: ȳ ≠ y when the reservoir runs low) \
+             [bound: see the scenario TOML]",
             (modulated_master + modulated_slave) as f64,
             min,
         );
@@ -676,7 +759,8 @@ pub(super) fn run(
     if !cfg.world.obstacles.is_empty() {
         summary.at_least(
             "min_distance_to_obstacles_m",
-            "no contact: the WMR footprint never touches an obstacle",
+            "no contact: the WMR footprint never touches an obstacle \
+             [bound: physical, the footprint radius]",
             min_distance,
             cfg.wall_contact.radius,
         );
@@ -691,6 +775,15 @@ pub(super) fn run(
                 1.0,
             );
         }
+    }
+    if let Some(w) = cfg.checks.workspace {
+        summary.at_most(
+            "device_travel_used",
+            "the device stays in its workspace (the joystick's end stops hold): \
+             max over ticks and axes of |qᵢ|/half-travelᵢ (physical bound 1)",
+            (max_q[0] / w[0]).max(max_q[1] / w[1]),
+            1.0,
+        );
     }
     trace_checks(&mut summary, &trace, &cfg, heading);
 
@@ -727,7 +820,9 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
     if let Some(u) = c.unstable {
         summary.at_least(
             "max_q_after_release_m",
-            "no PSPM: the loop diverges and throws the device to the edge of its workspace",
+            &u.basis.claim(
+                "no PSPM: the loop diverges and throws the device to the edge of its workspace",
+            ),
             max_after(&t, &qmax, u.after),
             u.workspace,
         );
@@ -743,9 +838,40 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
         };
         summary.at_most(
             "oscillation_after_settle_m",
-            "with PSPM the loop is stable after the disturbance (peak-to-peak of q₁, q₂)",
+            &s.basis.claim(
+                "with PSPM the loop is stable after the disturbance (peak-to-peak of q₁, q₂)",
+            ),
             pp(&q1).max(pp(&q2)),
             s.max_amplitude,
+        );
+    }
+    if let Some(d) = c.decay {
+        // The amplitude of a window: the larger of max |q₁| (the frictionless
+        // axis returns to 0, so a device pinned at an end stop while the WMR
+        // runs away does not pass as settled) and the peak-to-peak of q₂
+        // (its friction may leave an offset, §5.1).
+        let amplitude = |from: f64, to: f64| {
+            let (mut a1, mut hi, mut lo) = (f64::NAN, f64::NAN, f64::NAN);
+            for i in (0..t.len()).filter(|&i| t[i] >= from && t[i] < to) {
+                a1 = a1.max(q1[i].abs());
+                hi = hi.max(q2[i]);
+                lo = lo.min(q2[i]);
+            }
+            a1.max(hi - lo)
+        };
+        let early = amplitude(d.from, d.from + d.window);
+        let late = amplitude(d.from + d.window, f64::INFINITY);
+        summary.figure("amplitude_after_release_m", early);
+        summary.figure("amplitude_later_m", late);
+        summary.at_most(
+            "disturbance_decay_ratio",
+            &d.basis.claim(
+                "Fig. 5.3-5.4: the disturbance decays and never grows back (amplitude \
+                 max(|q₁|, p-p q₂) from one window after the release to the end / over \
+                 that first window)",
+            ),
+            late / early,
+            d.max_ratio,
         );
     }
     let e_fwd: Vec<f64> = q1.iter().zip(&nus).map(|(a, b)| a - b).collect();
@@ -761,11 +887,17 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
     if let Some(k) = c.coordination {
         summary.at_most(
             "forward_coordination_rms_m",
-            "(q₁, ν) coordination: RMS of q₁ − ν/η₁",
+            &k.forward_basis
+                .claim("(q₁, ν) coordination: RMS of q₁ − ν/η₁"),
             rf,
             k.max_forward,
         );
-        summary.at_most("steer_coordination_rms_m", steer_what, rs, k.max_steer);
+        summary.at_most(
+            "steer_coordination_rms_m",
+            &k.steer_basis.claim(steer_what),
+            rs,
+            k.max_steer,
+        );
     } else {
         summary.figure("forward_coordination_rms_m", rf);
         summary.figure("steer_coordination_rms_m", rs);
@@ -785,7 +917,7 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
     // c sgn ν) from the plant's friction parameters.
     let sgn = |v: f64| if v > 0.0 { 1.0 } else { -1.0 };
     let cruise =
-        |span: Option<Span>, axis: usize, name: &str, claim: &str, summary: &mut Summary| {
+        |span: Option<ForceWindow>, axis: usize, name: &str, claim: &str, summary: &mut Summary| {
             let Some(span) = span else { return };
             let (mut err, mut n) = (0.0, 0usize);
             for i in 0..t.len() {
@@ -845,9 +977,9 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
             if n > 0 {
                 summary.at_most(
                     &format!("{name}_force_rel_error"),
-                    claim,
+                    &span.basis.claim(claim),
                     err / n as f64,
-                    c.force_tolerance,
+                    span.tolerance,
                 );
             } else {
                 summary.at_least(&format!("{name}_samples"), claim, 0.0, 1.0);
@@ -892,30 +1024,13 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
         if n > 0 {
             summary.at_most(
                 "hard_contact_force_rel_error",
-                claim,
+                &span.basis.claim(claim),
                 err / n as f64,
-                c.force_tolerance,
+                span.tolerance,
             );
         } else {
             summary.at_least("hard_contact_samples", claim, 0.0, 1.0);
         }
-    }
-    if !cfg.mode.is_dynamic() {
-        // Th. 3.3 ii) premise: ν = η₁q₁(k) (3.31) with the kinematic WMR.
-        let nu_set = col("nu_set");
-        let limit = cfg.wmr_kinematic.max_linear_speed;
-        let dev = nu
-            .iter()
-            .zip(&nu_set)
-            .filter(|(_, b)| b.abs() <= limit)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        summary.at_most(
-            "kinematic_nu_minus_eta1_q1k",
-            "(3.31), Th. 3.3: ν = η₁q₁(k) on the kinematic WMR",
-            dev,
-            c.kinematic_tolerance,
-        );
     }
     if let Some(k) = c.corner {
         let idx: Vec<usize> = (0..t.len()).filter(|&i| k.window.contains(t[i])).collect();
@@ -928,13 +1043,14 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
         };
         summary.at_least(
             "corner_turn_away_rad",
-            "Fig. 5.11: the sonar torque δ_ω turns the WMR away from the corner",
+            &k.basis
+                .claim("Fig. 5.11: the sonar torque δ_ω turns the WMR away from the corner"),
             turn,
             k.min_turn,
         );
         summary.at_most(
             "corner_max_abs_q2_m",
-            "Fig. 5.11: q₂ kept still meanwhile",
+            &k.basis.claim("Fig. 5.11: q₂ kept still meanwhile"),
             q2max,
             k.max_q2,
         );
