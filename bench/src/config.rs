@@ -2,6 +2,7 @@
 //! `--check` holds it to. `bench/bench.toml` documents every default; a
 //! `--config` file only needs the keys it changes.
 
+use std::collections::BTreeMap;
 use std::fmt;
 
 use serde::{Deserialize, Serialize};
@@ -68,12 +69,12 @@ impl Default for JitterConfig {
                 .to_vec(),
             segments: Sizes {
                 full: Segments {
-                    pairs: 3,
-                    cycles: 10_000,
+                    pairs: 10,
+                    cycles: 3_000,
                 },
                 quick: Segments {
-                    pairs: 2,
-                    cycles: 1_000,
+                    pairs: 16,
+                    cycles: 500,
                 },
             },
         }
@@ -185,13 +186,13 @@ impl Default for RtfConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CheckConfig {
-    /// Runtime lateness over cyclictest's, at each checked quantile, at
-    /// most this (scaled up by cyclictest's own segment-to-segment spread).
-    pub jitter_ratio_max: f64,
-    /// The quantiles the jitter ratio is checked at.
-    pub jitter_quantiles: Vec<String>,
-    /// Latencies below this count as this in a ratio \[µs\]: a few
-    /// microseconds either way are not a difference of real-time quality.
+    /// Runtime lateness over cyclictest's, pooled over the interleaved
+    /// segments of a condition, at most this at each quantile named (the
+    /// quantiles checked: p50, p99, p99.9, p99.99 or max).
+    pub jitter_ratio_max: BTreeMap<String, f64>,
+    /// Latencies below this count as this in a ratio \[µs\]: well under the
+    /// medians measured, so a ratio of medians is a real one, but above the
+    /// 1 µs resolution, so two latencies of 1 and 2 µs are not a 2x.
     pub jitter_floor_us: u64,
     /// A quantile `q` is checked only when both sides have at least this
     /// many samples above it (`(1 − q)·n`).
@@ -210,21 +211,30 @@ pub struct CheckConfig {
     pub typed_vs_raw_margin_us: f64,
     /// Every scenario runs at least this many times faster than real time.
     pub rtf_min: f64,
+    /// The overrun check fails when the runtime's count of overruns is
+    /// this improbable under equal rates (binomial tail).
+    pub missed_alpha: f64,
+    /// The quantile of the end-to-end latency held to the structural bound
+    /// (one period of each loop on the path).
+    pub e2e_quantile: String,
 }
 
 impl Default for CheckConfig {
     fn default() -> Self {
         Self {
-            jitter_ratio_max: 1.5,
-            jitter_quantiles: ["p50", "p99", "p99.9"].map(String::from).to_vec(),
-            jitter_floor_us: 50,
-            min_tail_samples: 10,
+            jitter_ratio_max: [("p50", 1.5), ("p99", 1.9), ("p99.9", 3.0)]
+                .map(|(q, b)| (q.to_string(), b))
+                .into(),
+            jitter_floor_us: 3,
+            min_tail_samples: 8,
             require_rt: true,
             step_budget_fraction: 0.05,
             step_quantile: "p50".into(),
             typed_vs_raw_ratio: 1.25,
             typed_vs_raw_margin_us: 1.0,
             rtf_min: 1.0,
+            missed_alpha: 0.001,
+            e2e_quantile: "p99".into(),
         }
     }
 }
@@ -344,12 +354,15 @@ impl BenchConfig {
             return bad("rtf.runs", "must be > 0");
         }
         let c = &self.check;
-        for q in &c.jitter_quantiles {
+        for (q, b) in &c.jitter_ratio_max {
             if crate::stats::Percentiles::default().get(q).is_none() {
                 return bad(
-                    "check.jitter_quantiles",
-                    "each must be one of p50, p99, p99.9, p99.99, max",
+                    "check.jitter_ratio_max",
+                    "each key must be one of p50, p99, p99.9, p99.99, max",
                 );
+            }
+            if b.is_nan() || *b < 1.0 {
+                return bad("check.jitter_ratio_max", "each bound must be >= 1");
             }
         }
         if crate::stats::Percentiles::default()
@@ -361,8 +374,17 @@ impl BenchConfig {
                 "must be one of p50, p99, p99.9, p99.99, max",
             );
         }
-        if c.jitter_ratio_max.is_nan() || c.jitter_ratio_max < 1.0 {
-            return bad("check.jitter_ratio_max", "must be >= 1");
+        if !(c.missed_alpha > 0.0 && c.missed_alpha < 1.0) {
+            return bad("check.missed_alpha", "must be in (0, 1)");
+        }
+        if crate::stats::Percentiles::default()
+            .get(&c.e2e_quantile)
+            .is_none()
+        {
+            return bad(
+                "check.e2e_quantile",
+                "must be one of p50, p99, p99.9, p99.99, max",
+            );
         }
         if c.step_budget_fraction.is_nan() || c.step_budget_fraction <= 0.0 {
             return bad("check.step_budget_fraction", "must be > 0");
@@ -396,12 +418,16 @@ mod tests {
 
     #[test]
     fn a_partial_file_changes_only_its_keys() {
-        let c = BenchConfig::from_toml("[check]\njitter_ratio_max = 2.0\n").unwrap();
-        assert_eq!(c.check.jitter_ratio_max, 2.0);
+        let c = BenchConfig::from_toml("[check.jitter_ratio_max]\np50 = 2.0\n").unwrap();
+        assert_eq!(c.check.jitter_ratio_max["p50"], 2.0);
+        assert_eq!(
+            c.check.jitter_ratio_max["p99"],
+            CheckConfig::default().jitter_ratio_max["p99"]
+        );
         assert_eq!(c.jitter, JitterConfig::default());
         let c = BenchConfig::from_toml("[jitter.segments.quick]\npairs = 5\n").unwrap();
         assert_eq!(c.jitter.segments.quick.pairs, 5);
-        assert_eq!(c.jitter.segments.quick.cycles, 1_000);
+        assert_eq!(c.jitter.segments.quick.cycles, 500);
     }
 
     #[test]
@@ -411,7 +437,11 @@ mod tests {
         let e = BenchConfig::from_toml("[jitter]\npriority = 0\n").unwrap_err();
         assert_eq!(e.path, "jitter.priority");
         assert!(e.to_string().contains("'jitter.priority'"), "{e}");
-        let e = BenchConfig::from_toml("[check]\njitter_quantiles = [\"p42\"]\n").unwrap_err();
-        assert_eq!(e.path, "check.jitter_quantiles");
+        let e = BenchConfig::from_toml("[check.jitter_ratio_max]\np42 = 1.5\n").unwrap_err();
+        assert_eq!(e.path, "check.jitter_ratio_max");
+        let e = BenchConfig::from_toml("[check.jitter_ratio_max]\np50 = 0.5\n").unwrap_err();
+        assert_eq!(e.path, "check.jitter_ratio_max");
+        let e = BenchConfig::from_toml("[check]\nmissed_alpha = 0.0\n").unwrap_err();
+        assert_eq!(e.path, "check.missed_alpha");
     }
 }

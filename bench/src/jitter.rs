@@ -27,6 +27,7 @@ use teleop_runtime::executor::{
 use crate::child::{self, ChildError};
 use crate::config::{BenchConfig, JitterConfig};
 use crate::cyclictest::{self, CyclictestError};
+use crate::inject::Inject;
 use crate::stats::{Percentiles, UsHistogram};
 
 /// How a loop segment keeps time.
@@ -65,6 +66,9 @@ pub struct LoopSegment {
     pub cycles: u64,
     /// Periods skipped (executor), or periods lost to drift (naive).
     pub missed: u64,
+    /// Executor: the ticks that came after one or more skipped periods
+    /// (each is one overrun, however many periods it skipped).
+    pub skips: u64,
     /// Lateness (executor: wake-up − deadline; naive: wake-up − (previous
     /// wake-up + period)), 1 µs bins.
     pub histogram: UsHistogram,
@@ -80,6 +84,7 @@ pub fn run_segment(
     method: Method,
     cfg: &JitterConfig,
     cycles: u64,
+    inject: Inject,
 ) -> Result<LoopSegment, std::io::Error> {
     let settings = RtSettings {
         name: "bench-jitter".into(),
@@ -96,11 +101,25 @@ pub fn run_segment(
     match method {
         Method::Executor => {
             let body_slots = Arc::clone(&slots);
+            let skips = Arc::new(AtomicU64::new(0));
+            let body_skips = Arc::clone(&skips);
             let mut i = 0usize;
             let stop = Arc::new(AtomicBool::new(false));
+            let clock = MonotonicClock::new();
             let handle = spawn_periodic(settings, period, stop, move |tick| {
-                // The loop body: one store into a preallocated slot.
-                body_slots[i].store(tick.lateness, Ordering::Relaxed);
+                // The loop body: the clock read, minus the tick's deadline,
+                // stored into a preallocated slot (without a fault the read
+                // is tens of ns after the executor's own wake-up read, the
+                // same whole µs). A fault of `--inject` busy-waits first.
+                let mut now = clock.now();
+                let until = now + inject.delay_ns(tick.lateness, i as u64);
+                while now < until {
+                    now = clock.now();
+                }
+                body_slots[i].store(now.saturating_sub(tick.deadline), Ordering::Relaxed);
+                if tick.missed > 0 {
+                    body_skips.fetch_add(1, Ordering::Relaxed);
+                }
                 i += 1;
                 if i >= body_slots.len() {
                     ControlFlow::Break(())
@@ -120,6 +139,7 @@ pub fn run_segment(
                 rt: RtOutcome::of(&report.rt),
                 cycles: report.stats.cycles,
                 missed: report.stats.missed,
+                skips: skips.load(Ordering::Relaxed),
                 histogram,
                 drift_ns: 0,
                 elapsed_ns: report.elapsed_ns,
@@ -157,6 +177,7 @@ pub fn run_segment(
                 rt: RtOutcome::of(&rt),
                 cycles: n as u64,
                 missed: drift / t_ns,
+                skips: 0,
                 histogram,
                 drift_ns: drift,
                 elapsed_ns: last - t0,
@@ -180,8 +201,15 @@ pub struct SegmentResult {
     /// Missed deadlines (the runtime's count; cyclictest's implied by its
     /// latencies: a wake-up `l` late skips `floor(l / T)` periods).
     pub missed: u64,
+    /// Overruns: the runtime's ticks that came after a skip; cyclictest's
+    /// wake-ups a period or more late (each skips one or more periods).
+    #[serde(default)]
+    pub skips: u64,
     /// Host steal during the segment, all CPUs (−1: unknown).
     pub steal: f64,
+    /// The segment's samples, 1 µs bins.
+    #[serde(default)]
+    pub histogram: UsHistogram,
 }
 
 /// One side (runtime or cyclictest) of a condition.
@@ -195,20 +223,27 @@ pub struct Side {
     pub histogram: UsHistogram,
     /// Missed deadlines over all segments.
     pub missed: u64,
+    /// Overruns over all segments (see [`SegmentResult::skips`]).
+    #[serde(default)]
+    pub skips: u64,
     /// Why this side has no (or fewer) results.
     pub error: Option<String>,
 }
 
 impl Side {
-    fn add(&mut self, h: &UsHistogram, missed: u64, steal: f64) {
+    /// Adds one segment's samples, missed periods, overruns and steal.
+    pub fn add(&mut self, h: &UsHistogram, missed: u64, skips: u64, steal: f64) {
         self.segments.push(SegmentResult {
             lateness: h.percentiles(),
             missed,
+            skips,
             steal,
+            histogram: h.clone(),
         });
         self.histogram.merge(h);
         self.pooled = self.histogram.percentiles();
         self.missed += missed;
+        self.skips += skips;
     }
 }
 
@@ -241,6 +276,10 @@ pub struct Condition {
     /// The real-time settings of the runtime's segments (the first refusal
     /// seen, or all applied).
     pub rt: RtOutcome,
+    /// Why the condition was not measured (a load generator that could not
+    /// start).
+    #[serde(default)]
+    pub error: Option<String>,
 }
 
 /// The whole part.
@@ -322,6 +361,7 @@ fn segment_child(
     method: Method,
     cycles: u64,
     cfg: &JitterConfig,
+    inject: Inject,
 ) -> Result<LoopSegment, ChildError> {
     let mut cmd = child::self_command("__jitter-segment")?;
     cmd.arg(match method {
@@ -329,7 +369,8 @@ fn segment_child(
         Method::NaiveSleep => "naive",
     })
     .arg(cycles.to_string())
-    .arg(serde_json::to_string(cfg).map_err(|_| ChildError::Output)?);
+    .arg(serde_json::to_string(cfg).map_err(|_| ChildError::Output)?)
+    .arg(serde_json::to_string(&inject).map_err(|_| ChildError::Output)?);
     // Generous: every period could be missed once, plus start-up.
     let timeout = Duration::from_micros(cfg.period_us * cycles * 4) + Duration::from_secs(30);
     child::run_json(&mut cmd, timeout)
@@ -337,7 +378,7 @@ fn segment_child(
 
 /// Runs the part: for each condition, `pairs` × (runtime, cyclictest)
 /// segments, then the naive loop.
-pub fn run(cfg: &BenchConfig, quick: bool, out: &Path) -> JitterReport {
+pub fn run(cfg: &BenchConfig, quick: bool, out: &Path, inject: Inject) -> JitterReport {
     let j = &cfg.jitter;
     let seg = j.segments.pick(quick);
     let mut notes = Vec::new();
@@ -366,11 +407,19 @@ pub fn run(cfg: &BenchConfig, quick: bool, out: &Path) -> JitterReport {
                     Some(l)
                 }
                 Err(e) => {
-                    notes.push(format!(
-                        "load generator `{}` could not be started ({e}): no loaded condition \
-                         (apt-get install stress-ng)",
-                        j.load_command.join(" ")
-                    ));
+                    conditions.push(Condition {
+                        name: name.into(),
+                        load: j.load_command.join(" "),
+                        runtime: Side::default(),
+                        cyclictest: Side::default(),
+                        naive: None,
+                        rt: RtOutcome::default(),
+                        error: Some(format!(
+                            "load generator `{}` could not be started ({e}): \
+                             apt-get install stress-ng",
+                            j.load_command.join(" ")
+                        )),
+                    });
                     continue;
                 }
             }
@@ -398,14 +447,15 @@ pub fn run(cfg: &BenchConfig, quick: bool, out: &Path) -> JitterReport {
             for turn in order {
                 if turn == Turn::Runtime {
                     let mut result = Err(ChildError::Output);
-                    let steal =
-                        steal_between(|| result = segment_child(Method::Executor, seg.cycles, j));
+                    let steal = steal_between(|| {
+                        result = segment_child(Method::Executor, seg.cycles, j, inject)
+                    });
                     match result {
                         Ok(s) => {
                             if !s.rt.applied && rt.applied {
                                 rt = s.rt.clone();
                             }
-                            runtime.add(&s.histogram, s.missed, steal);
+                            runtime.add(&s.histogram, s.missed, s.skips, steal);
                         }
                         Err(e) => runtime.error = Some(e.to_string()),
                     }
@@ -427,7 +477,8 @@ pub fn run(cfg: &BenchConfig, quick: bool, out: &Path) -> JitterReport {
                     Ok(r) => {
                         version = Ok(r.version.clone());
                         let missed = r.histogram.implied_missed(j.period_us);
-                        ct.add(&r.histogram, missed, steal);
+                        let skips = r.histogram.at_least(j.period_us);
+                        ct.add(&r.histogram, missed, skips, steal);
                     }
                     Err(e) => {
                         if version.is_err() {
@@ -440,7 +491,9 @@ pub fn run(cfg: &BenchConfig, quick: bool, out: &Path) -> JitterReport {
         }
         let mut naive = None;
         let mut result = Err(ChildError::Output);
-        let steal = steal_between(|| result = segment_child(Method::NaiveSleep, seg.cycles, j));
+        let steal = steal_between(|| {
+            result = segment_child(Method::NaiveSleep, seg.cycles, j, Inject::default())
+        });
         match result {
             Ok(s) => {
                 naive = Some(NaiveResult {
@@ -463,6 +516,7 @@ pub fn run(cfg: &BenchConfig, quick: bool, out: &Path) -> JitterReport {
             cyclictest: ct,
             naive,
             rt,
+            error: None,
         });
     }
     JitterReport {

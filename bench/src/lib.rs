@@ -10,11 +10,13 @@
 //! 3. [`step`]: the cost of one step of each control law, allocations
 //!    counted.
 //! 4. [`rtf`]: the simulator's real-time factor per scenario.
-//! 5. End to end: a slot until `teleop run` exists.
+//! 5. [`e2e`]: haptic sample to UAV command through the `teleop run`
+//!    wiring, against its structural bound.
 //!
 //! [`runner::run`] runs the parts asked for and [`check`] holds the report
 //! to the deadlines of the [`config`]; the `teleop-bench` binary writes it
-//! as JSON, Markdown and a PNG.
+//! as JSON, Markdown and a PNG. [`inject`] puts faults into what is
+//! measured, to show each check failing.
 
 pub mod alloc;
 pub mod check;
@@ -22,6 +24,7 @@ pub mod child;
 pub mod config;
 pub mod cyclictest;
 pub mod e2e;
+pub mod inject;
 pub mod ipc;
 pub mod jitter;
 pub mod plot;

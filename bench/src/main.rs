@@ -1,7 +1,7 @@
 //! `teleop-bench`: wake-up jitter, IPC latency, step cost and simulator
 //! speed, each against a baseline measured in the same run.
 //!
-//! `teleop-bench [--quick] [--check] [--out DIR] [--config FILE] [--parts jitter,ipc,step,rtf,e2e]`
+//! `teleop-bench [--quick] [--check] [--out DIR] [--config FILE] [--parts jitter,ipc,step,rtf,e2e] [--inject stall=US/N,double,link=MS]`
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use teleop_bench::check::{Status, all_passed};
 use teleop_bench::config::{BenchConfig, DEFAULT_TOML, IpcConfig, JitterConfig};
+use teleop_bench::inject::Inject;
 use teleop_bench::runner::{self, Options, Part};
 use teleop_bench::{child, ipc, jitter};
 
@@ -34,6 +35,12 @@ struct Cli {
     /// Parts to run, comma-separated: jitter, ipc, step, rtf, e2e.
     #[arg(long, value_delimiter = ',', default_value = "jitter,ipc,step,rtf,e2e")]
     parts: Vec<String>,
+    /// Faults put into what is measured, to show a check failing,
+    /// comma-separated: stall=US/N (the executor's loop body busy-waits US
+    /// µs every N-th cycle), double (each body starts twice as late as its
+    /// wake-up), link=MS (the e2e link delays packets MS ms).
+    #[arg(long, value_delimiter = ',')]
+    inject: Vec<String>,
     /// Print the documented default configuration and exit.
     #[arg(long)]
     print_config: bool,
@@ -50,6 +57,7 @@ enum ChildCmd {
         method: String,
         cycles: u64,
         config: String,
+        inject: String,
     },
     /// The receiving end of an IPC case.
     #[command(name = "__ipc-rx", hide = true)]
@@ -81,16 +89,20 @@ fn child_main(cmd: ChildCmd) -> ExitCode {
             method,
             cycles,
             config,
+            inject,
         } => {
             let Ok(cfg) = serde_json::from_str::<JitterConfig>(&config) else {
                 return bad("config");
+            };
+            let Ok(inject) = serde_json::from_str::<Inject>(&inject) else {
+                return bad("inject");
             };
             let method = match method.as_str() {
                 "executor" => jitter::Method::Executor,
                 "naive" => jitter::Method::NaiveSleep,
                 _ => return bad("method"),
             };
-            match jitter::run_segment(method, &cfg, cycles) {
+            match jitter::run_segment(method, &cfg, cycles, inject) {
                 Ok(r) => child::print_result(&r),
                 Err(e) => {
                     eprintln!("jitter segment: {e}");
@@ -173,6 +185,16 @@ fn main() -> ExitCode {
             }
         }
     }
+    let inject = match Inject::parse(&cli.inject) {
+        Ok(i) => i,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    if !inject.is_none() {
+        eprintln!("teleop-bench: injected fault: {inject}");
+    }
     let out = cli.out.clone().unwrap_or_else(runner::default_out);
     if let Err(e) = std::fs::create_dir_all(&out) {
         eprintln!("cannot create {}: {e}", out.display());
@@ -183,6 +205,7 @@ fn main() -> ExitCode {
         parts,
         out: out.clone(),
         config,
+        inject,
     };
     let report = runner::run(&opts);
     match runner::write(&report, &out) {

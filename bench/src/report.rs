@@ -6,6 +6,8 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use crate::check::{Status, Verdict};
+use crate::e2e::E2eReport;
+use crate::inject::Inject;
 use crate::ipc::{IpcReport, Pacing, Transport, Waiting};
 use crate::jitter::{JitterReport, Side};
 use crate::rtf::RtfReport;
@@ -66,7 +68,10 @@ pub struct Report {
     /// Part 4.
     pub rtf: Option<RtfReport>,
     /// Part 5.
-    pub e2e: String,
+    pub e2e: Option<E2eReport>,
+    /// The faults injected (`--inject`; none in a real measurement).
+    #[serde(default)]
+    pub inject: Inject,
     /// `--check` (always computed; only `--check` makes them fail the run).
     pub verdicts: Vec<Verdict>,
 }
@@ -112,8 +117,18 @@ fn ratio(a: u64, b: u64) -> String {
 }
 
 fn side_steal(s: &Side) -> String {
-    let v: Vec<String> = s.segments.iter().map(|x| steal(x.steal)).collect();
-    v.join(", ")
+    let known: Vec<f64> = s
+        .segments
+        .iter()
+        .map(|x| x.steal)
+        .filter(|&x| x >= 0.0)
+        .collect();
+    if known.is_empty() {
+        return "?".into();
+    }
+    let max = known.iter().copied().fold(0.0, f64::max);
+    let mean = known.iter().sum::<f64>() / known.len() as f64;
+    format!("mean {}, max {}", steal(mean), steal(max))
 }
 
 fn jitter_md(md: &mut String, j: &JitterReport) {
@@ -137,10 +152,14 @@ fn jitter_md(md: &mut String, j: &JitterReport) {
     }
     let _ = writeln!(
         md,
-        "| condition | loop | samples | p50 µs | p99 µs | p99.9 µs | p99.99 µs | max µs | missed | steal per segment |"
+        "| condition | loop | samples | p50 µs | p99 µs | p99.9 µs | p99.99 µs | max µs | missed (overruns) | steal over segments |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for c in &j.conditions {
+        if let Some(e) = &c.error {
+            let _ = writeln!(md, "| {} | not measured: {e} | | | | | | | | |", c.name);
+            continue;
+        }
         for (name, s) in [
             ("runtime executor", &c.runtime),
             ("cyclictest", &c.cyclictest),
@@ -151,10 +170,11 @@ fn jitter_md(md: &mut String, j: &JitterReport) {
                 .map_or(String::new(), |e| format!(" ({e})"));
             let _ = writeln!(
                 md,
-                "| {} | {name}{extra} | {} | {} | {} |",
+                "| {} | {name}{extra} | {} | {} ({}) | {} |",
                 c.name,
                 row(&s.pooled),
                 s.missed,
+                s.skips,
                 side_steal(s)
             );
         }
@@ -346,6 +366,13 @@ impl Report {
             self.machine.cpus,
             self.machine.rt_runtime_us
         );
+        if !self.inject.is_none() {
+            let _ = writeln!(
+                md,
+                "**Injected fault: {}. These figures are not the runtime's.**\n",
+                self.inject
+            );
+        }
         if let Some(j) = &self.jitter {
             jitter_md(&mut md, j);
         }
@@ -358,7 +385,9 @@ impl Report {
         if let Some(r) = &self.rtf {
             rtf_md(&mut md, r);
         }
-        let _ = writeln!(md, "## 5. End to end\n\n{}\n", self.e2e);
+        if let Some(e) = &self.e2e {
+            let _ = writeln!(md, "## 5. End to end\n\n{}\n", e.markdown());
+        }
         let _ = writeln!(md, "## Checks\n");
         for v in &self.verdicts {
             let mark = match v.status {

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::check::{self, Verdict};
 use crate::config::BenchConfig;
+use crate::inject::Inject;
 use crate::report::{Machine, Report, utc};
 use crate::{ipc, jitter, plot, rtf, step};
 
@@ -55,6 +56,8 @@ pub struct Options {
     pub out: PathBuf,
     /// Configuration.
     pub config: BenchConfig,
+    /// Faults put into what is measured (`--inject`).
+    pub inject: Inject,
 }
 
 /// The report could not be written.
@@ -103,7 +106,7 @@ pub fn run(opts: &Options) -> Report {
     let has = |p| opts.parts.contains(&p);
     let cfg = &opts.config;
     let started = utc(unix_now());
-    let jitter = has(Part::Jitter).then(|| jitter::run(cfg, opts.quick, &opts.out));
+    let jitter = has(Part::Jitter).then(|| jitter::run(cfg, opts.quick, &opts.out, opts.inject));
     let ipc = has(Part::Ipc).then(|| ipc::run(cfg, opts.quick));
     let step = has(Part::Step).then(|| {
         eprintln!("step: the control laws");
@@ -127,6 +130,13 @@ pub fn run(opts: &Options) -> Report {
     if let Some(r) = &rtf {
         verdicts.extend(check::check_rtf(r, c));
     }
+    let e2e = has(Part::E2e).then(|| {
+        eprintln!("e2e: haptic sample to UAV command through `teleop run`");
+        crate::e2e::run(opts.quick, opts.inject)
+    });
+    if let Some(e) = &e2e {
+        verdicts.extend(check::check_e2e(e, c));
+    }
     Report {
         started,
         quick: opts.quick,
@@ -135,11 +145,8 @@ pub fn run(opts: &Options) -> Report {
         ipc,
         step,
         rtf,
-        e2e: if has(Part::E2e) {
-            crate::e2e::run(opts.quick)
-        } else {
-            "not run".into()
-        },
+        inject: opts.inject,
+        e2e,
         verdicts,
     }
 }
