@@ -320,3 +320,52 @@ fn sim_and_rt_agree_on_the_same_scenario() {
         "sim vs rt: UAV clearance {u_sim:.4} / {u_rt:.4} m, VP clearance {v_sim:.4} / {v_rt:.4} m, accepted {a_sim} / {a_rt}"
     );
 }
+
+/// The slave (virtual point and flight loop) killed with SIGKILL mid-run:
+/// the UAV commands stop, and the simulated vehicle's own failsafe
+/// (`quadrotor.failsafe`, 0.5 s) levels it and lands it instead of flying
+/// the last command on; the master, which hears no slave, stops too. With
+/// the failsafe's timeout beyond the run (`timeout` = 1000 s) the same run
+/// never lands: the check fails on a vehicle that does nothing on silence.
+#[test]
+fn a_slave_killed_with_sigkill_leaves_the_vehicle_to_its_failsafe() {
+    let run = |name: &str, timeout: f64| {
+        let dir = scratch(name);
+        let ns = format!("teleop-it-{}-{name}", std::process::id());
+        let config = dir.join("run.toml");
+        std::fs::write(
+            &config,
+            format!("[quadrotor.failsafe]\ntimeout = {timeout:?}\n"),
+        )
+        .unwrap();
+        let plant = start("plant", &ns, &dir, &config, "9s");
+        let master = start("master", &ns, &dir, &config, "9s");
+        let mut slave = start("slave", &ns, &dir, &config, "9s");
+        std::thread::sleep(Duration::from_millis(3000));
+        slave.kill().unwrap(); // SIGKILL: the flight loop stops mid-command
+        let _ = slave.wait();
+        let (status, ptext) = finish(plant, "plant");
+        assert!(status.success(), "{ptext}");
+        let (status, mtext) = finish(master, "master");
+        assert!(matches!(status.code(), Some(0 | 1)), "{mtext}");
+        let p = json(&dir.join("plant/loops.json"));
+        let counts = &p["counts"]["plant"];
+        let n = |k: &str| {
+            counts[k]
+                .as_u64()
+                .unwrap_or_else(|| panic!("{k}: {p}\n{ptext}"))
+        };
+        (
+            n("failsafe_trips"),
+            n("failsafe_landings"),
+            n("failsafe_ticks"),
+            p,
+        )
+    };
+    let (trips, landings, ticks, p) = run("failsafe", 0.5);
+    assert_eq!(trips, 1, "{p}");
+    assert_eq!(landings, 1, "the failsafe did not land the vehicle: {p}");
+    assert!(ticks > 1000, "{p}");
+    let (trips, landings, _, p) = run("nofailsafe", 1000.0);
+    assert_eq!((trips, landings), (0, 0), "{p}");
+}

@@ -441,7 +441,7 @@ impl MultiRate {
         let mut bits = 0u32;
         for i in 0..self.len {
             let (p, ph) = (self.periods[i], self.phases[i]);
-            if now_ns >= ph && (now_ns - ph) % p == 0 {
+            if now_ns >= ph && (now_ns - ph).is_multiple_of(p) {
                 bits |= 1u32 << i;
             }
         }
@@ -450,7 +450,7 @@ impl MultiRate {
 }
 
 fn check_multiple(name: &'static str, value_ns: u64, tick_ns: u64) -> Result<(), ScheduleError> {
-    if value_ns % tick_ns == 0 {
+    if value_ns.is_multiple_of(tick_ns) {
         Ok(())
     } else {
         Err(ScheduleError::NotMultiple {

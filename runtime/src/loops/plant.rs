@@ -6,7 +6,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use teleop_sim::operator::Operator;
-use teleop_sim::plant::{Phantom, PhantomInput, Quadrotor, QuadrotorInput, Wind};
+use teleop_sim::plant::{Failsafe, Phantom, PhantomInput, Quadrotor, QuadrotorInput, Wind};
 use teleop_sim::rng::Rng;
 use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::invalid;
@@ -62,6 +62,14 @@ pub struct PlantCounts {
     /// Plant periods not integrated after a stall longer than
     /// [`MAX_CATCH_UP`] periods.
     pub dropped_steps: u64,
+    /// Times the simulated vehicle's own failsafe took over because no
+    /// valid UAV command came for `quadrotor.failsafe.timeout`.
+    pub failsafe_trips: u64,
+    /// Ticks flown by the failsafe (levelling and descending, or motors
+    /// off on the ground).
+    pub failsafe_ticks: u64,
+    /// Touch-downs while the failsafe flew.
+    pub failsafe_landings: u64,
 }
 
 /// At most this many plant periods are integrated in one tick after
@@ -77,6 +85,7 @@ pub struct PlantLoop {
     phantom: Phantom,
     operator: Operator<3>,
     quad: Quadrotor,
+    failsafe: Failsafe,
     wind: Wind,
     mocap: Mocap,
     t0: f64,
@@ -116,6 +125,8 @@ impl PlantLoop {
             .map_err(|e| c(invalid("operator", e)))?;
         let start = Vector3::from(cfg.start);
         let quad = Quadrotor::at(cfg.quadrotor, start).map_err(|e| c(invalid("quadrotor", e)))?;
+        let failsafe =
+            Failsafe::new(cfg.quadrotor.failsafe).map_err(|e| c(invalid("quadrotor", e)))?;
         let wind =
             Wind::new(cfg.wind, Rng::fork(seed, "wind")).map_err(|e| c(invalid("wind", e)))?;
         let mocap =
@@ -125,6 +136,7 @@ impl PlantLoop {
             phantom,
             operator,
             quad,
+            failsafe,
             wind,
             mocap,
             t0,
@@ -165,7 +177,14 @@ impl PlantLoop {
             self.counts.stale_force_ticks += 1;
             Vector3::zeros()
         };
-        let thrust = if self.estop { 0.0 } else { self.thrust };
+        // The vehicle's own failsafe: no valid command for its timeout
+        // (the flight loop died or hangs) and it levels and lands instead
+        // of flying the last command on.
+        let failsafe = self.failsafe.update(t);
+        if failsafe {
+            self.counts.failsafe_ticks += 1;
+        }
+        self.counts.failsafe_trips = self.failsafe.trips();
         let rel = t - self.t0;
         // A stall longer than MAX_CATCH_UP steps (the process was stopped,
         // the host froze) is not integrated step by step: that would make
@@ -174,7 +193,7 @@ impl PlantLoop {
         self.counts.dropped_steps += steps.saturating_sub(n);
         for k in 0..n {
             let tk = rel - (n - 1 - k) as f64 * self.dt;
-            self.step(tk, &tau, thrust);
+            self.step(tk, &tau, failsafe);
         }
         self.sense(rel);
         self.publish(t);
@@ -198,13 +217,16 @@ impl PlantLoop {
                 self.thrust = c.thrust;
                 self.rates = v3(&c.rates);
                 self.estop |= c.estop != 0;
+                self.failsafe.command(t);
             } else {
                 self.counts.bad_commands += 1;
             }
         }
     }
 
-    fn step(&mut self, rel: f64, tau: &Vector3<f64>, thrust: f64) {
+    /// One plant period: the Phantom under `tau` and the hand, the
+    /// quadrotor under the last command, or under its failsafe's law.
+    fn step(&mut self, rel: f64, tau: &Vector3<f64>, failsafe: bool) {
         let q = self.phantom.q();
         self.human = self.operator.force(rel, &q, &self.phantom.qd());
         let input = PhantomInput {
@@ -217,13 +239,24 @@ impl PlantLoop {
         self.port_energy += self.human.dot(&(self.phantom.q() - q));
         self.min_port_energy = self.min_port_energy.min(self.port_energy);
         self.disturbance = self.wind.step(self.dt);
+        let (thrust, rates) = if self.estop {
+            (0.0, self.rates)
+        } else if failsafe {
+            self.failsafe.law(&self.quad)
+        } else {
+            (self.thrust, self.rates)
+        };
+        let airborne = !self.quad.on_ground();
         let input = QuadrotorInput {
             thrust,
-            rates: self.rates,
+            rates,
             disturbance: self.disturbance,
         };
         if self.quad.step(self.dt, &input).is_err() {
             self.counts.failed_steps += 1;
+        }
+        if failsafe && airborne && self.quad.on_ground() {
+            self.counts.failsafe_landings += 1;
         }
         let v = self.quad.velocity();
         self.accel = ((v - self.prev_v) / self.dt).norm();

@@ -81,6 +81,8 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
         s.figure("plant_stale_force_ticks", p.stale_force_ticks as f64);
         s.figure("plant_bad_commands", p.bad_commands as f64);
         s.figure("plant_dropped_steps", p.dropped_steps as f64);
+        s.figure("plant_failsafe_trips", p.failsafe_trips as f64);
+        s.figure("plant_failsafe_landings", p.failsafe_landings as f64);
     }
     if let Some(m) = &r.master {
         s.figure("master_bad_readings", m.counts.bad_readings as f64);
@@ -324,7 +326,8 @@ fn loops_json(r: &RunResult) -> String {
             serde_json::json!({
                 "bad_forces": p.bad_forces, "stale_force_ticks": p.stale_force_ticks,
                 "bad_commands": p.bad_commands, "frames": p.frames, "failed_steps": p.failed_steps,
-                "dropped_steps": p.dropped_steps,
+                "dropped_steps": p.dropped_steps, "failsafe_trips": p.failsafe_trips,
+                "failsafe_ticks": p.failsafe_ticks, "failsafe_landings": p.failsafe_landings,
             }),
         );
     }

@@ -9,6 +9,7 @@
 //! | [`wmr_kinematic`] | velocity-driven differential WMR | (3.1) + (3.4) |
 //! | [`wall_contact`] | stiff passive WMR/wall contact force `δ` | (3.3) |
 //! | [`quadrotor`] | thrust + body-rate quadrotor on SE(3), NED | (4.1)-(4.2) |
+//! | [`failsafe`] | the vehicle's own level-and-descend when its commands stop | (4.1) |
 //! | [`wind`] | wind disturbance `δ(t)` | (4.1) |
 //! | [`wmr_state`] | WMR state and pose kinematics | (3.1) |
 //! | [`friction_axis`] | exact 1-DOF viscous + Coulomb/stiction motion | (3.3), (3.5) |
@@ -20,6 +21,7 @@
 //! while keeping its state and counting the refusal.
 
 pub mod error;
+pub mod failsafe;
 pub mod friction_axis;
 pub mod joystick;
 pub mod phantom;
@@ -32,6 +34,7 @@ pub mod wmr_kinematic;
 pub mod wmr_state;
 
 pub use error::PlantError;
+pub use failsafe::{Failsafe, FailsafeParams};
 pub use joystick::{Joystick, JoystickInput, JoystickParams, JoystickState};
 pub use phantom::{ForceSaturation, Phantom, PhantomInput, PhantomParams, PhantomState};
 pub use quadrotor::{Quadrotor, QuadrotorInput, QuadrotorParams, QuadrotorState};

@@ -40,6 +40,9 @@ pub struct QuadrotorParams {
     pub ground_z: f64,
     /// Coulomb friction coefficient between skids and ground.
     pub ground_friction: f64,
+    /// What the vehicle does by itself when its commands stop
+    /// (`[quadrotor.failsafe]`; used by the plant of a real-time run).
+    pub failsafe: super::failsafe::FailsafeParams,
 }
 
 impl Default for QuadrotorParams {
@@ -53,6 +56,7 @@ impl Default for QuadrotorParams {
             ground_contact: true,
             ground_z: 0.0,
             ground_friction: 0.5,
+            failsafe: super::failsafe::FailsafeParams::default(),
         }
     }
 }
@@ -67,7 +71,7 @@ impl QuadrotorParams {
         non_negative("quadrotor.rate_lag", self.rate_lag)?;
         finite("quadrotor.ground_z", self.ground_z)?;
         non_negative("quadrotor.ground_friction", self.ground_friction)?;
-        Ok(())
+        self.failsafe.validate()
     }
 }
 
