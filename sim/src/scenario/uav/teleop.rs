@@ -834,7 +834,21 @@ fn force_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, eta: f64) {
         }
     }
     let tol = cfg.checks.force_tolerance;
-    if free_n > 0 {
+    // Th. 4.2 ii is a limit (f → …): the first quasi-static samples of a
+    // push still carry the transient (seen: a 3 s run's 20 free-flight
+    // samples average 0.21 against the full run's 0.065 over 437), so a
+    // mean over fewer samples than these is reported, not checked. Full
+    // runs have 409-463 free-flight and 33-60 contact samples at seeds
+    // 1-10, uav_link_loss about 230 free-flight.
+    const MIN_FREE_SAMPLES: usize = 100;
+    const MIN_CONTACT_SAMPLES: usize = 25;
+    if free_n > 0 && free_n < MIN_FREE_SAMPLES {
+        summary.figure("free_flight_force_rel_error", free_err / free_n as f64);
+    }
+    if contact_n > 0 && contact_n < MIN_CONTACT_SAMPLES {
+        summary.figure("contact_force_rel_error", contact_err / contact_n as f64);
+    }
+    if free_n >= MIN_FREE_SAMPLES {
         summary.at_most(
             "free_flight_force_rel_error",
             "Th. 4.2 ii a): f → K₁ẋ/η [bound: 2-3x the value measured at seed 1]",
@@ -843,7 +857,7 @@ fn force_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, eta: f64) {
         );
     }
     summary.figure("free_flight_samples", free_n as f64);
-    if contact_n > 0 {
+    if contact_n >= MIN_CONTACT_SAMPLES {
         summary.at_most(
             "contact_force_rel_error",
             "Th. 4.2 ii b): f → (K₁+2K)/η ∂φ/∂p [bound: 2-3x the free-flight value \
