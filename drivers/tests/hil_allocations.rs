@@ -14,9 +14,6 @@
 //!   connection to the new peer (tens of allocations, once per peer start).
 #![cfg(feature = "hil")]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use nalgebra::Vector3;
 use teleop_drivers::hil::{
     HapticOverTopics, HilHapticConfig, HilMocapConfig, HilUavConfig, MocapOverTopics,
@@ -25,36 +22,12 @@ use teleop_drivers::hil::{
 use teleop_drivers::{HapticDevice, Lifecycle, MotionCapture, Uav, UavCommand};
 use teleop_topics::{HapticState, MocapSample, UavTruth, open_node, streams};
 
-struct Counting;
+mod common;
 
-thread_local! {
-    /// Allocations made by this thread (const-initialised: reading it never
-    /// allocates).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use common::counting::{Counting, counted};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// `f`'s result and the allocations it made on this thread.
-fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = ALLOCATIONS.with(Cell::get);
-    let r = f();
-    (r, ALLOCATIONS.with(Cell::get) - before)
-}
 
 fn namespace(name: &str) -> String {
     format!("teleop-test-{}-{name}", std::process::id())

@@ -9,8 +9,6 @@
 //! from the public codec (handshake answers and SIPs only).
 #![cfg(feature = "pioneer")]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::io::{Read, Write};
 
 use serialport::{SerialPort, TTYPort};
@@ -18,36 +16,12 @@ use teleop_drivers::pioneer::codec::{Command, Framer, RobotId, Sip, SonarReading
 use teleop_drivers::pioneer::{Pioneer, PioneerConfig};
 use teleop_drivers::{BaseCommand, Lifecycle, MobileBase, RangeFinder};
 
-struct Counting;
+mod common;
 
-thread_local! {
-    /// Allocations made by this thread (const-initialised: reading it never
-    /// allocates).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use common::counting::{Counting, counted};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// `f`'s result and the allocations it made on this thread.
-fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = ALLOCATIONS.with(Cell::get);
-    let r = f();
-    (r, ALLOCATIONS.with(Cell::get) - before)
-}
 
 /// The robot's side: answers the handshake, then sends a SIP on request.
 struct Robot {

@@ -1,0 +1,4 @@
+//! What the drivers' integration tests share.
+#![allow(dead_code)]
+
+pub mod counting;
