@@ -18,7 +18,6 @@
 //! as JSON, Markdown and a PNG. [`inject`] puts faults into what is
 //! measured, to show each check failing.
 
-pub mod alloc;
 pub mod check;
 pub mod child;
 pub mod config;

@@ -14,7 +14,7 @@ use teleop_bench::runner::{self, Options, Part};
 use teleop_bench::{child, ipc, jitter};
 
 #[global_allocator]
-static ALLOC: teleop_bench::alloc::Counting = teleop_bench::alloc::Counting;
+static ALLOC: teleop_alloc_count::Counting = teleop_alloc_count::Counting::SYSTEM;
 
 /// Benchmarks of the teleop runtime against same-run baselines.
 #[derive(Debug, Parser)]

@@ -23,9 +23,9 @@ use teleop_control::wmr::{
 };
 use teleop_runtime::executor::{Clock, MonotonicClock, RtSettings, apply};
 
-use crate::alloc;
 use crate::config::StepConfig;
 use crate::stats::Percentiles;
+use teleop_alloc_count as alloc;
 
 /// Precomputed inputs per law (cycled through).
 const INPUTS: usize = 1024;
@@ -79,7 +79,7 @@ fn measure<F: FnMut(usize)>(
     }
     let mut samples = Vec::with_capacity(batches as usize);
     let counting = alloc::installed();
-    let before = alloc::allocations();
+    let before = alloc::process_allocations();
     let mut i = 0usize;
     for _ in 0..batches {
         let t0 = clock.now();
@@ -90,7 +90,7 @@ fn measure<F: FnMut(usize)>(
         let t1 = clock.now();
         samples.push((t1 - t0) / batch);
     }
-    let allocations = alloc::allocations() - before;
+    let allocations = alloc::process_allocations() - before;
     let cost = Percentiles::of(&mut samples);
     let period_ns = period_us as f64 * 1e3;
     StepResult {

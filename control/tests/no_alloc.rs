@@ -2,8 +2,7 @@
 //! zero allocations across hundreds of iterations of each law, including
 //! receptions, modulations, refusals and non-finite inputs.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use teleop_alloc_count::{Counting, counted, installed};
 
 use nalgebra::{Rotation3, Vector1, Vector2, Vector3};
 use teleop_control::master::{HapticMaster, HapticParams};
@@ -16,35 +15,17 @@ use teleop_control::wmr::{
     WmrMaster, WmrMasterParams, WmrMeasurement, WmrMode, WmrScaling, WmrSlave, WmrSlaveParams,
 };
 
-struct Counting;
-
-thread_local! {
-    /// Allocations made by this thread (const-initialised: reading it never
-    /// allocates).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: Counting = Counting::SYSTEM;
 
 /// Allocations made by `f` on this thread.
-fn allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(Cell::get);
-    f();
-    ALLOCATIONS.with(Cell::get) - before
+fn allocations(f: impl FnOnce()) -> u64 {
+    counted(f).1
+}
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    assert!(installed(), "zero counted would prove nothing");
 }
 
 fn wave(i: usize) -> f64 {

@@ -22,12 +22,10 @@ use teleop_drivers::hil::{
 use teleop_drivers::{HapticDevice, Lifecycle, MotionCapture, Uav, UavCommand};
 use teleop_topics::{HapticState, MocapSample, UavTruth, open_node, streams};
 
-mod common;
-
-use common::counting::{Counting, counted};
+use teleop_alloc_count::{Counting, counted};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: Counting = Counting::SYSTEM;
 
 fn namespace(name: &str) -> String {
     format!("teleop-test-{}-{name}", std::process::id())
@@ -36,11 +34,11 @@ fn namespace(name: &str) -> String {
 /// What a run of cycles allocated.
 #[derive(Debug, Default)]
 struct Tally {
-    read_allocations: usize,
-    write_allocations: usize,
-    published: usize,
-    refused_reads: usize,
-    refused_writes: usize,
+    read_allocations: u64,
+    write_allocations: u64,
+    published: u64,
+    refused_reads: u64,
+    refused_writes: u64,
 }
 
 #[test]
@@ -77,9 +75,9 @@ fn haptic_reads_allocate_nothing_and_writes_one_per_sample() {
         }
         tally.read_allocations += nr;
         tally.write_allocations += nw;
-        tally.published += usize::from(w.is_ok());
-        tally.refused_reads += usize::from(r.is_err());
-        tally.refused_writes += usize::from(w.is_err());
+        tally.published += u64::from(w.is_ok());
+        tally.refused_reads += u64::from(r.is_err());
+        tally.refused_writes += u64::from(w.is_err());
     }
     assert_eq!(tally.read_allocations, 0, "{tally:?}");
     assert_eq!(tally.write_allocations, tally.published, "{tally:?}");
@@ -130,9 +128,9 @@ fn uav_reads_allocate_nothing_and_commands_one_per_sample() {
         }
         tally.read_allocations += nr;
         tally.write_allocations += nw;
-        tally.published += usize::from(w.is_ok());
-        tally.refused_reads += usize::from(r.is_err());
-        tally.refused_writes += usize::from(w.is_err());
+        tally.published += u64::from(w.is_ok());
+        tally.refused_reads += u64::from(r.is_err());
+        tally.refused_writes += u64::from(w.is_err());
     }
     let (stop, n) = counted(|| uav.emergency_stop());
     stop.unwrap();

@@ -16,12 +16,10 @@ use teleop_drivers::pioneer::codec::{Command, Framer, RobotId, Sip, SonarReading
 use teleop_drivers::pioneer::{Pioneer, PioneerConfig};
 use teleop_drivers::{BaseCommand, Lifecycle, MobileBase, RangeFinder};
 
-mod common;
-
-use common::counting::{Counting, counted};
+use teleop_alloc_count::{Counting, counted, installed};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: Counting = Counting::SYSTEM;
 
 /// The robot's side: answers the handshake, then sends a SIP on request.
 struct Robot {
@@ -146,6 +144,7 @@ fn connected_cycles_allocate_nothing() {
         writes += n;
         refused += usize::from(w.is_err());
     }
+    assert!(installed(), "zero counted would prove nothing");
     assert_eq!(reads, 0, "read allocations");
     assert_eq!(writes, 0, "write allocations");
     // The cycles did what they should: SIPs taken, the corrupted one an

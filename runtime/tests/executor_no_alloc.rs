@@ -3,47 +3,23 @@
 //! on the simulated clock (with overruns and late wake-ups) and on the real
 //! monotonic clock.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use teleop_alloc_count::{Counting, counted, thread_allocations};
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use teleop_runtime::executor::{
     Histogram, MonotonicClock, Periodic, RtSettings, SimulatedClock, spawn_periodic,
 };
 
-struct Counting;
-
-thread_local! {
-    /// Allocations made by this thread (const-initialised: reading it never
-    /// allocates).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: Counting = Counting::SYSTEM;
 
 /// Allocations made by `f` on this thread.
-fn allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(Cell::get);
-    f();
-    ALLOCATIONS.with(Cell::get) - before
+fn allocations(f: impl FnOnce()) -> u64 {
+    counted(f).1
 }
 
 #[test]
@@ -102,17 +78,17 @@ fn histogram_record_and_quantiles_allocate_nothing() {
 fn the_spawned_loop_allocates_nothing_after_start_up() {
     // The body reads its thread's counter at its 10th and 310th cycle: the
     // whole loop (stop flag, wait, body, finish) lies in between.
-    let seen = Arc::new(AtomicUsize::new(usize::MAX));
+    let seen = Arc::new(AtomicU64::new(u64::MAX));
     let out = seen.clone();
     let mut cycles = 0u32;
-    let mut at_start = 0usize;
+    let mut at_start = 0u64;
     let handle = spawn_periodic(
         RtSettings::unprivileged("no-alloc"),
         Duration::from_micros(200),
         Arc::new(AtomicBool::new(false)),
         move |_tick| {
             cycles += 1;
-            let now = ALLOCATIONS.with(Cell::get);
+            let now = thread_allocations();
             match cycles {
                 10 => at_start = now,
                 310 => {

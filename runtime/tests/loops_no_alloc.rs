@@ -12,39 +12,20 @@
 //! the test shows the pool is really exercised, and that without it those
 //! calls would have reached `malloc`).
 
-use std::alloc::{GlobalAlloc, Layout};
-use std::cell::Cell;
 use std::sync::Arc;
+
+use teleop_alloc_count::{Counting, thread_allocations};
 
 use teleop_runtime::config::RunConfig;
 use teleop_runtime::executor::pool::{self, PoolAllocator};
 use teleop_runtime::run::{Role, link, roles};
 use teleop_topics::open_node;
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the pool allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { PoolAllocator.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { PoolAllocator.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: Counting<PoolAllocator> = Counting(PoolAllocator);
 
-fn count() -> usize {
-    ALLOCATIONS.with(Cell::get)
+fn count() -> u64 {
+    thread_allocations()
 }
 
 #[test]
@@ -114,7 +95,7 @@ fn every_loop_body_runs_without_allocating() {
     assert!(pool_counted.served > 3000, "{pool_counted:?}");
     assert_eq!(pool_counted.system(), 0, "{pool_counted:?}");
     assert_eq!(
-        all as u64,
+        all,
         pool_counted.served,
         "allocations (plant, master, virtual point, flight) = ({in_plant}, {in_master}, {in_vp}, {in_flight}) over {} cycles: every one must be a pool block",
         cycles / 2

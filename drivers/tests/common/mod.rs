@@ -1,4 +1,0 @@
-//! What the drivers' integration tests share.
-#![allow(dead_code)]
-
-pub mod counting;
