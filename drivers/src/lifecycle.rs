@@ -3,8 +3,10 @@
 //! `configure` takes an unconfigured device to inactive (open ports,
 //! check the peer answers), `activate` an inactive one to active (the only
 //! state that accepts commands), `deactivate` back to inactive (a safe
-//! state: zero force, motors off), `finalize` from any state to finalized
-//! (closed for good).
+//! state: zero force for a haptic device, a base stopped; a flying vehicle
+//! handed to its own failsafe or pilot, never motors off in the air, see
+//! [`crate::Uav`]), `finalize` from any state to finalized (closed for
+//! good).
 
 use core::fmt;
 

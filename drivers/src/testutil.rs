@@ -1,4 +1,5 @@
-//! Test helpers: a fixed-seed byte generator for the parser property tests.
+//! Test helpers: a fixed-seed byte generator for the parser property tests,
+//! and the read of a fake device's end of a pseudo-terminal.
 
 /// SplitMix64: a tiny fixed-seed generator (tests only).
 pub(crate) struct SplitMix(pub u64);
@@ -32,4 +33,24 @@ impl SplitMix {
             })
             .collect()
     }
+}
+
+/// Read what is queued on the master end of a pseudo-terminal (a fake
+/// device's side) into `buf`; 0 when nothing is. `TTYPort::read` polls
+/// first and reports the other side's hang-up before the bytes still
+/// queued (a driver's last packets on finalize or drop), so this
+/// read(2)s the descriptor directly; `port` keeps owning it.
+#[cfg(any(feature = "asctec", feature = "pioneer"))]
+pub(crate) fn read_pty(port: &serialport::TTYPort, buf: &mut [u8]) -> usize {
+    use serialport::SerialPort;
+    use std::io::Read;
+    use std::mem::ManuallyDrop;
+    use std::os::fd::{AsRawFd, FromRawFd};
+    if port.bytes_to_read().unwrap_or(0) == 0 {
+        return 0;
+    }
+    // SAFETY: the descriptor is open for as long as `port` lives, and
+    // `ManuallyDrop` never closes it.
+    let mut fd = ManuallyDrop::new(unsafe { std::fs::File::from_raw_fd(port.as_raw_fd()) });
+    fd.read(buf).unwrap_or(0)
 }

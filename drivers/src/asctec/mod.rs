@@ -15,7 +15,8 @@
 //!   0x02 and 16 bytes: battery voltages 1 and 2 (i16, mV), status (i16),
 //!   cpu load (i16, cycles/s), compass enabled, checksum error, flying,
 //!   motors on (i8 each), flight mode (i16; 0x80 emergency, 0x20 serial
-//!   commands enabled by the RC switch), up time (i16).
+//!   commands enabled by the RC switch, 0x40 serial commands active),
+//!   up time (i16).
 //! - Commands: `>*>di` and `CTRL_INPUT`: pitch, roll, yaw, thrust, ctrl,
 //!   chksum (i16 LE each); pitch/roll/yaw in ±2047, thrust in 0..4095,
 //!   ctrl a bit mask of the axes the serial link controls (0x01 pitch,
@@ -27,6 +28,45 @@
 //! as attitude commands and yaw as a rate, so a lab must set the scaling
 //! for its firmware), the exact meaning of `status`, and the motor
 //! start/stop stick sequence (not sent: the e-stop commands zero thrust).
+//!
+//! # Silence
+//!
+//! What the driver sends, and when: `read` polls `LL_STATUS` (`>*>p`) at
+//! most every `poll_period`; `write` sends one `CTRL_INPUT` per call and
+//! only while active; nothing else sends anything (no thread, no timer).
+//! A caller that stops calling `write` therefore stops the commands on the
+//! wire at once; the last command is never repeated for it.
+//!
+//! What the vehicle does then, from the public sources (the stock
+//! firmware that answers `>*>di` is closed; its own serial timeout could
+//! not be read):
+//! - the HL SDKs that replace it drop serial control when commands stop:
+//!   AscTec's own SDK 3 after 200 cycles of its 1 kHz loop (0.2 s,
+//!   `asctec-research/asctec_autopilot_sdk` `src/ext_com.c`
+//!   `ExtComSpinOnce`, then `SDK_CMD_MODE_OFF`), the ETH framework after
+//!   three 100 ms windows without a command (`ethz-asl/asctec_mav_framework`
+//!   `asctec_hl_firmware/sdk.c`, `CMD_MAX_PERIOD`). The axes then follow
+//!   the R/C transmitter again (a `ctrl` bit cleared gives that axis back
+//!   to the sticks: CCNY `asctec_autopilot` `telemetry.h`), and the flight
+//!   mode's 0x40 bit ("active when control commands are sent to the LL",
+//!   SDK 3 `src/sdkio.c`) clears;
+//! - the LL's emergency mode (0x80) is the procedure for a lost R/C link
+//!   (SDK 3 `src/sdkio.h`: direct landing 0x01, wait and land 0x02, come
+//!   home 0x04, come home high 0x08, set with `SDKSetEmergencyMode`). With
+//!   no transmitter the vehicle is in it.
+//!
+//! So a vehicle flown through this driver needs a safety pilot's
+//! transmitter on, its serial switch on (0x20), and its emergency mode set
+//! to *direct landing* for the case where the transmitter is lost too.
+//!
+//! The driver's side: once it has seen 0x40 set while active, a status
+//! with 0x40 cleared or 0x80 set means the vehicle took control back;
+//! the driver latches that ([`AsctecError::ControlLost`], [`Asctec::control_lost`])
+//! and refuses every `write` (nothing sent) until `deactivate` and a
+//! deliberate `activate`. `deactivate`, `finalize` and dropping an active
+//! driver send one `CTRL_INPUT` with `ctrl = 0` (every axis back to the
+//! sticks at once instead of after the vehicle's timeout) and nothing
+//! more; only the e-stop sends zero thrust under serial control.
 
 use core::fmt;
 
@@ -56,6 +96,9 @@ pub const LL_STATUS_SIZE: usize = 16;
 pub const FLIGHTMODE_EMERGENCY: i16 = 0x80;
 /// Flight-mode bit: serial commands enabled (RC switch).
 pub const FLIGHTMODE_SERIAL: i16 = 0x20;
+/// Flight-mode bit: serial commands active (commands are arriving and
+/// control the axes of their `ctrl` mask).
+pub const FLIGHTMODE_SERIAL_ACTIVE: i16 = 0x40;
 /// `ctrl` bits: pitch, roll, yaw, thrust through the serial link.
 pub const CTRL_ATTITUDE_THRUST: i16 = 0x0F;
 
@@ -403,6 +446,10 @@ pub enum AsctecError {
     Invalid(Invalid),
     /// The vehicle is in emergency mode or has serial commands disabled.
     Refused,
+    /// The vehicle took control back while active (serial-active bit
+    /// cleared after it had been set, or emergency mode): commands are
+    /// refused until `deactivate` and `activate`.
+    ControlLost,
     /// Commanded while not active (or after an e-stop).
     NotActive(State),
     /// A lifecycle transition not allowed from the current state.
@@ -423,6 +470,9 @@ impl fmt::Display for AsctecError {
             Self::Refused => f.write_str(
                 "vehicle in emergency mode or serial commands disabled by the RC switch",
             ),
+            Self::ControlLost => f.write_str(
+                "the vehicle took serial control back (its command timeout, the RC switch or emergency mode); deactivate and activate to command again",
+            ),
             Self::NotActive(s) => write!(f, "not allowed in state {s:?}"),
             Self::Transition(e) => write!(f, "{e}"),
         }
@@ -440,7 +490,7 @@ impl Error for AsctecError {
             Self::Malformed(_) => ErrorKind::Malformed,
             Self::Invalid(e) => e.kind(),
             Self::Refused => ErrorKind::Other,
-            Self::NotActive(_) | Self::Transition(_) => ErrorKind::NotActive,
+            Self::NotActive(_) | Self::ControlLost | Self::Transition(_) => ErrorKind::NotActive,
         }
     }
 }
@@ -464,6 +514,12 @@ pub struct Asctec {
     last_good: Option<f64>,
     clock: Monotonic,
     broken: u64,
+    /// Serial-active seen set since the last `activate`.
+    serial_seen: bool,
+    /// The vehicle took control back since the last `activate`.
+    lost: bool,
+    bytes_out: u64,
+    bytes_in: u64,
 }
 
 impl fmt::Debug for Asctec {
@@ -525,6 +581,10 @@ impl Asctec {
             last_good: None,
             clock: Monotonic::new(),
             broken: 0,
+            serial_seen: false,
+            lost: false,
+            bytes_out: 0,
+            bytes_in: 0,
         }
     }
 
@@ -545,6 +605,31 @@ impl Asctec {
         self.broken
     }
 
+    /// Whether the vehicle took control back since the last `activate`
+    /// (see the module documentation); `write` is refused while it is.
+    pub fn control_lost(&self) -> bool {
+        self.lost
+    }
+
+    /// Bytes written to the port so far.
+    pub fn bytes_sent(&self) -> u64 {
+        self.bytes_out
+    }
+
+    /// Bytes read from the port so far.
+    pub fn bytes_received(&self) -> u64 {
+        self.bytes_in
+    }
+
+    /// Bytes waiting on the port, not read yet (tests' lockstep).
+    #[cfg(test)]
+    pub(crate) fn pending_input(&self) -> u64 {
+        self.port
+            .as_ref()
+            .and_then(|p| p.bytes_to_read().ok())
+            .map_or(0, u64::from)
+    }
+
     fn port(&mut self) -> Result<&mut dyn SerialPort, AsctecError> {
         match self.port.as_mut() {
             Some(p) => Ok(p.as_mut()),
@@ -552,9 +637,33 @@ impl Asctec {
         }
     }
 
+    fn send(&mut self, bytes: &[u8]) -> Result<(), AsctecError> {
+        serial::send(self.port()?, bytes).map_err(AsctecError::Link)?;
+        self.bytes_out += bytes.len() as u64;
+        Ok(())
+    }
+
     fn send_ctrl(&mut self, c: &CtrlInput) -> Result<(), AsctecError> {
-        let bytes = c.encode();
-        serial::send(self.port()?, &bytes).map_err(AsctecError::Link)
+        self.send(&c.encode())
+    }
+
+    /// Every axis back to the R/C sticks (`ctrl = 0`, neutral values).
+    fn release(&mut self) -> Result<(), AsctecError> {
+        self.send_ctrl(&CtrlInput::default())
+    }
+
+    /// While active, whether this status shows the vehicle took control
+    /// back (latched until the next `activate`).
+    fn watch_control(&mut self, s: &LlStatus) {
+        if !self.life.is_active() {
+            return;
+        }
+        let active = s.flight_mode & FLIGHTMODE_SERIAL_ACTIVE != 0;
+        let emergency = s.flight_mode & FLIGHTMODE_EMERGENCY != 0;
+        if emergency || (self.serial_seen && !active) {
+            self.lost = true;
+        }
+        self.serial_seen |= active;
     }
 
     fn zero_thrust(&mut self) -> Result<(), AsctecError> {
@@ -601,24 +710,40 @@ impl Lifecycle for Asctec {
         if s.flight_mode & FLIGHTMODE_EMERGENCY != 0 || s.flight_mode & FLIGHTMODE_SERIAL == 0 {
             return Err(AsctecError::Refused);
         }
+        self.serial_seen = false;
+        self.lost = false;
         Ok(self.life.go(State::Active)?)
     }
 
-    /// Sends zero thrust, then becomes inactive.
+    /// Sends one `CTRL_INPUT` with `ctrl = 0` (every axis back to the
+    /// safety pilot's sticks, or the vehicle's emergency mode without a
+    /// transmitter), then becomes inactive; nothing more is sent but the
+    /// polls of `read`. Never zero thrust: that would drop a flying vehicle.
     fn deactivate(&mut self) -> Result<(), AsctecError> {
         self.life.go(State::Inactive)?;
-        self.zero_thrust()
+        self.release()
     }
 
-    /// Sends zero thrust if it was active, then closes the port.
+    /// Releases every axis as `deactivate` does if it was active, then
+    /// closes the port.
     fn finalize(&mut self) -> Result<(), AsctecError> {
         let was_active = self.life.is_active();
         self.life.go(State::Finalized)?;
         if was_active {
-            let _ = self.zero_thrust();
+            let _ = self.release();
         }
         self.port = None;
         Ok(())
+    }
+}
+
+impl Drop for Asctec {
+    /// An active driver dropped (a caller that panicked or forgot to
+    /// deactivate) releases every axis as `deactivate` does, best effort.
+    fn drop(&mut self) {
+        if self.life.is_active() && self.port.is_some() {
+            let _ = self.release();
+        }
     }
 }
 
@@ -642,7 +767,7 @@ impl Uav for Asctec {
         if self.last_poll.is_none_or(|p| time - p >= self.poll_period) {
             let mut req = *b">*>p\0\0";
             req[4..6].copy_from_slice(&POLL_LL_STATUS.to_le_bytes());
-            serial::send(self.port()?, &req).map_err(AsctecError::Link)?;
+            self.send(&req)?;
             self.last_poll = Some(time);
         }
         let mut fresh = false;
@@ -650,6 +775,7 @@ impl Uav for Asctec {
         let mut buf = [0u8; 256];
         loop {
             let n = serial::drain(self.port()?, &mut buf).map_err(AsctecError::Link)?;
+            self.bytes_in += n as u64;
             let mut rest = &buf[..n];
             loop {
                 let took = self.framer.feed(rest);
@@ -667,6 +793,7 @@ impl Uav for Asctec {
                                     )
                                     .is_ok()
                                     {
+                                        self.watch_control(&s);
                                         self.status = Some(s);
                                         self.status_t = time;
                                         fresh = true;
@@ -714,10 +841,15 @@ impl Uav for Asctec {
         })
     }
 
-    /// Sends one `>*>di` `CTRL_INPUT` with the scaled command.
+    /// Sends one `>*>di` `CTRL_INPUT` with the scaled command; refused
+    /// (nothing sent) unless active, or once the vehicle took control
+    /// back ([`AsctecError::ControlLost`]).
     fn write(&mut self, time: f64, period: f64, command: &UavCommand) -> Result<(), AsctecError> {
         if !self.life.is_active() {
             return Err(AsctecError::NotActive(self.life.state()));
+        }
+        if self.lost {
+            return Err(AsctecError::ControlLost);
         }
         validate::cycle(time, period)?;
         validate::in_range(command.thrust, 0.0, self.scaling.thrust_full_scale)?;
@@ -739,5 +871,7 @@ impl Uav for Asctec {
     }
 }
 
+#[cfg(test)]
+mod fake;
 #[cfg(test)]
 mod tests;

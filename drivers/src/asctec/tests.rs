@@ -1,8 +1,8 @@
+use super::fake::FakeVehicle;
 use super::*;
 use crate::testutil::SplitMix;
 use nalgebra::Vector3;
 use serialport::TTYPort;
-use std::io::{Read, Write};
 
 fn status(mv: i16, mode: i16) -> LlStatus {
     LlStatus {
@@ -99,180 +99,334 @@ fn framer_never_panics_on_random_bytes() {
     }
 }
 
-/// A fake vehicle on the master side of a pty: answers LL_STATUS
-/// polls, checks and records `>*>di` commands.
-struct FakeVehicle {
-    port: TTYPort,
-    rx: Vec<u8>,
-    status: LlStatus,
-    commands: Vec<CtrlInput>,
-    bad_commands: usize,
-    polls: usize,
-    corrupt_next: bool,
+const DT: f64 = 0.01;
+
+/// The driver against [`FakeVehicle`] on a pseudo-terminal pair, in
+/// lockstep: each cycle the vehicle runs to the cycle's time, every byte
+/// it sent is waited for (bounded) before the driver reads, and every byte
+/// the driver sent is taken in by the vehicle at the time it was sent.
+/// Time is the test's; no check depends on wall-clock durations.
+struct Rig {
+    v: FakeVehicle,
+    d: Asctec,
+    t: f64,
 }
 
-impl FakeVehicle {
-    fn service(&mut self) {
-        let mut buf = [0u8; 256];
-        while self.port.bytes_to_read().unwrap_or(0) > 0 {
-            let n = self.port.read(&mut buf).unwrap_or(0);
-            self.rx.extend_from_slice(&buf[..n]);
-        }
-        loop {
-            if self.rx.starts_with(b">*>p") && self.rx.len() >= 6 {
-                self.polls += 1;
-                self.rx.drain(..6);
-                let mut f = encode_frame(PD_LL_STATUS, &self.status.encode()).unwrap();
-                if self.corrupt_next {
-                    self.corrupt_next = false;
-                    let mut bad = f.clone();
-                    bad[8] ^= 0xff;
-                    bad.extend_from_slice(&f);
-                    f = bad;
-                }
-                self.port.write_all(&f).unwrap();
-            } else if self.rx.starts_with(b">*>di") && self.rx.len() >= CtrlInput::WIRE {
-                let body: [u8; 12] = self.rx[5..17].try_into().unwrap();
-                match CtrlInput::decode(&body) {
-                    Some(c) => self.commands.push(c),
-                    None => self.bad_commands += 1,
-                }
-                self.rx.drain(..CtrlInput::WIRE);
-            } else if !self.rx.is_empty()
-                && !b">*>di".starts_with(&self.rx[..self.rx.len().min(5)])
-                && !self.rx.starts_with(b">*>p")
-            {
-                self.rx.remove(0);
-            } else {
-                break;
-            }
-        }
+fn rig() -> Rig {
+    let (master, slave) = TTYPort::pair().expect("pseudo-terminal pair");
+    Rig {
+        v: FakeVehicle::new(master, status(11_100, FLIGHTMODE_SERIAL)),
+        // Polled every cycle (a poll period below the cycle's), so each
+        // change of the vehicle shows in the driver's next read.
+        d: Asctec::from_port(Box::new(slave), Scaling::default(), DT / 2.0, 0.5),
+        t: 0.0,
     }
 }
 
-fn setup() -> (FakeVehicle, Asctec) {
-    let (master, slave) = TTYPort::pair().expect("pseudo-terminal pair");
-    let v = FakeVehicle {
-        port: master,
-        rx: Vec::new(),
-        status: status(11_100, FLIGHTMODE_SERIAL),
-        commands: Vec::new(),
-        bad_commands: 0,
-        polls: 0,
-        corrupt_next: false,
-    };
-    (
-        v,
-        Asctec::from_port(Box::new(slave), Scaling::default(), 0.01, 0.5),
-    )
-}
-
-/// Run cycles (bounded) until `done`.
-fn cycles(
-    v: &mut FakeVehicle,
-    d: &mut Asctec,
-    t: &mut f64,
-    done: impl Fn(&FakeVehicle, &Asctec) -> bool,
-) -> bool {
-    for _ in 0..300 {
-        *t += 0.01;
-        let _ = d.read(*t, 0.01);
-        v.service();
-        if done(v, d) {
-            return true;
+/// Wait (bounded) until `done`, sleeping 1 ms between looks.
+fn wait(mut done: impl FnMut() -> bool) {
+    for _ in 0..5000 {
+        if done() {
+            return;
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
     }
-    false
+    panic!("bytes did not cross the pseudo-terminal within 5 s");
+}
+
+/// A command: 10 N, (0.3, −0.3, 1.5) rad/s.
+fn cmd() -> UavCommand {
+    UavCommand {
+        thrust: 10.0,
+        rates: Vector3::new(0.3, -0.3, 1.5),
+    }
+}
+
+impl Rig {
+    fn settle_driver(&mut self) {
+        let (d, v) = (&self.d, &self.v);
+        wait(|| d.bytes_received() + d.pending_input() >= v.bytes_out);
+    }
+
+    fn settle_vehicle(&mut self) {
+        let (d, v) = (&self.d, &self.v);
+        wait(|| v.bytes_in + v.pending_input() >= d.bytes_sent());
+        self.v.receive(self.t);
+    }
+
+    /// One cycle of `DT`: the vehicle, a read, an optional write.
+    fn cycle(
+        &mut self,
+        command: Option<UavCommand>,
+    ) -> (
+        Result<UavStatus, AsctecError>,
+        Option<Result<(), AsctecError>>,
+    ) {
+        self.t += DT;
+        self.v.service(self.t);
+        self.settle_driver();
+        let status = self.d.read(self.t, DT);
+        let write = command.map(|c| self.d.write(self.t, DT, &c));
+        self.settle_vehicle();
+        (status, write)
+    }
+
+    /// Cycles (at most `max`) until `done`; whether it happened.
+    fn until(
+        &mut self,
+        max: usize,
+        command: Option<UavCommand>,
+        mut done: impl FnMut(&Rig) -> bool,
+    ) -> bool {
+        (0..max).any(|_| {
+            let _ = self.cycle(command);
+            done(self)
+        })
+    }
+
+    /// Cycle for `seconds`, every write accepted.
+    fn fly(&mut self, seconds: f64, command: UavCommand) {
+        for _ in 0..(seconds / DT).round() as usize {
+            let (s, w) = self.cycle(Some(command));
+            s.unwrap();
+            w.unwrap().unwrap();
+        }
+    }
+
+    /// Configure, cycle until a status arrives, activate.
+    fn connect(&mut self) {
+        self.d.configure().unwrap();
+        assert!(self.until(50, None, |r| r.d.ll_status().is_some()));
+        self.d.activate().unwrap();
+    }
+
+    /// Commands the vehicle took in so far.
+    fn commands(&self) -> usize {
+        self.v.commands.len()
+    }
 }
 
 #[test]
 fn fake_vehicle_on_a_pty_polls_commands_and_stops() {
-    let (mut v, mut d) = setup();
-    let cmd = UavCommand {
-        thrust: 10.0,
-        rates: Vector3::new(0.3, -0.3, 1.5),
-    };
+    let mut r = rig();
     assert_eq!(
-        d.write(0.0, 0.02, &cmd).unwrap_err().kind(),
+        r.d.write(0.0, 0.02, &cmd()).unwrap_err().kind(),
         ErrorKind::NotActive
     );
-    d.configure().unwrap();
+    r.d.configure().unwrap();
     assert_eq!(
-        d.activate().unwrap_err(),
+        r.d.activate().unwrap_err(),
         AsctecError::Silent,
         "no status yet"
     );
-    let mut t = 0.0;
-    v.corrupt_next = true;
-    assert!(cycles(&mut v, &mut d, &mut t, |_, d| d
-        .ll_status()
-        .is_some()));
-    assert!(d.broken_frames() >= 1, "the corrupted answer was counted");
-    let s = d.read(t + 0.001, 0.01).unwrap();
+    r.v.corrupt_next = true;
+    assert!(r.until(50, None, |r| r.d.ll_status().is_some()));
+    assert!(r.d.broken_frames() >= 1, "the corrupted answer was counted");
+    let s = r.cycle(None).0.unwrap();
     assert!(s.armed && s.flying && (s.battery_voltage - 11.1).abs() < 1e-9);
-    d.activate().unwrap();
+    r.d.activate().unwrap();
 
     // Refused commands send nothing.
     for bad in [
         UavCommand {
             thrust: f64::NAN,
-            ..cmd
+            ..cmd()
         },
         UavCommand {
             thrust: 25.0,
-            ..cmd
+            ..cmd()
         },
         UavCommand {
             rates: Vector3::new(0.0, 0.0, 9.0),
-            ..cmd
+            ..cmd()
         },
     ] {
-        assert!(d.write(t, 0.02, &bad).is_err());
+        assert!(r.d.write(r.t, 0.02, &bad).is_err());
     }
-    d.write(t, 0.02, &cmd).unwrap();
-    assert!(cycles(&mut v, &mut d, &mut t, |v, _| !v
-        .commands
-        .is_empty()));
-    assert_eq!(v.bad_commands, 0);
-    assert_eq!(v.commands.len(), 1);
-    let c = v.commands[0];
+    r.cycle(Some(cmd())).1.unwrap().unwrap();
+    assert_eq!(r.v.bad_commands, 0);
+    assert_eq!(r.commands(), 1);
+    let c = r.v.commands[0].1;
     assert_eq!((c.thrust, c.ctrl), (2048, CTRL_ATTITUDE_THRUST));
     assert_eq!((c.roll, c.pitch, c.yaw), (205, -205, 1024));
 
-    // E-stop: zero thrust on the wire, no more commands accepted.
-    d.emergency_stop().unwrap();
-    assert!(cycles(&mut v, &mut d, &mut t, |v, _| v.commands.len() == 2));
-    assert_eq!(v.commands[1].thrust, 0);
+    // E-stop: zero thrust under serial control on the wire, no more
+    // commands accepted.
+    r.d.emergency_stop().unwrap();
+    r.settle_vehicle();
+    assert_eq!(r.commands(), 2);
+    let c = r.v.commands[1].1;
+    assert_eq!((c.thrust, c.ctrl), (0, CTRL_ATTITUDE_THRUST));
     assert_eq!(
-        d.write(t, 0.02, &cmd).unwrap_err().kind(),
+        r.d.write(r.t, 0.02, &cmd()).unwrap_err().kind(),
         ErrorKind::NotActive
     );
-    assert!(v.polls >= 2);
+    assert!(r.v.polls >= 2);
 
     // Emergency mode on the vehicle: activation refused.
-    v.status.flight_mode |= FLIGHTMODE_EMERGENCY;
-    assert!(cycles(&mut v, &mut d, &mut t, |_, d| d
-        .ll_status()
-        .is_some_and(|s| s.flight_mode & FLIGHTMODE_EMERGENCY != 0)));
-    assert_eq!(d.activate().unwrap_err(), AsctecError::Refused);
+    r.v.rc_link = false;
+    r.v.serial_active = false;
+    r.v.emergency = true;
+    assert!(r.until(5, None, |r| {
+        r.d.ll_status()
+            .is_some_and(|s| s.flight_mode & FLIGHTMODE_EMERGENCY != 0)
+    }));
+    assert_eq!(r.d.activate().unwrap_err(), AsctecError::Refused);
 
-    // Silence: the vehicle stops answering.
+    // Silence: the vehicle stops answering (its bytes are never taken).
     let e = loop {
-        t += 0.1;
-        match d.read(t, 0.01) {
+        r.t += 0.1;
+        match r.d.read(r.t, 0.01) {
             Err(e) => break e,
-            Ok(_) => assert!(t < 10.0),
+            Ok(_) => assert!(r.t < 10.0),
         }
     };
     assert_eq!(e.kind(), ErrorKind::Timeout);
     assert!(e.to_string().starts_with("AscTec Hummingbird"));
-    d.finalize().unwrap();
+    r.d.finalize().unwrap();
+}
+
+#[test]
+fn a_written_driver_keeps_serial_control_and_a_caller_that_stops_writing_loses_it() {
+    let mut r = rig();
+    r.connect();
+    // 3 s of commands at 100 Hz: serial control throughout.
+    r.fly(3.0, cmd());
+    assert_eq!(r.commands(), 300);
+    assert!(r.v.serial_active);
+    assert_eq!(r.v.timeouts, 0);
+    assert!(!r.d.control_lost());
+    let s = r.d.ll_status().unwrap();
+    assert_ne!(
+        s.flight_mode & FLIGHTMODE_SERIAL_ACTIVE,
+        0,
+        "the driver saw it"
+    );
+
+    // The loop stays alive (reads, so polls) but writes nothing: the
+    // vehicle's timeout runs from the last command it received; the polls
+    // do not hold it off and the driver repeats nothing.
+    let last = r.v.last_command.unwrap();
+    let polls = r.v.polls;
+    assert!(r.until(100, None, |r| r.v.timeouts == 1));
+    let after = r.v.timed_out_at.unwrap() - last;
+    assert!(
+        after > 0.2 && after <= 0.2 + DT + 1e-9,
+        "serial control ended {after} s after the last command"
+    );
+    assert!(r.v.polls >= polls + 20, "polled throughout");
+    assert_eq!(r.commands(), 300, "nothing re-sent");
+
+    // The driver sees the hand-back in the next status and commands no
+    // more: a refused write sends nothing.
+    assert!(r.until(3, None, |r| r.d.control_lost()));
+    let (_, w) = r.cycle(Some(cmd()));
+    let e = w.unwrap().unwrap_err();
+    assert_eq!(e, AsctecError::ControlLost);
+    assert_eq!(e.kind(), ErrorKind::NotActive);
+    assert!(e.to_string().contains("took serial control back"), "{e}");
+    assert_eq!(r.commands(), 300);
+
+    // Commanding again takes a deliberate deactivate and activate.
+    r.d.deactivate().unwrap();
+    r.d.activate().unwrap();
+    r.fly(0.5, cmd());
+    assert!(r.v.serial_active && !r.d.control_lost());
+}
+
+#[test]
+fn a_dead_loop_ends_serial_control_and_without_a_transmitter_the_vehicle_lands() {
+    let mut r = rig();
+    r.v.rc_link = false;
+    r.connect();
+    r.fly(1.0, cmd());
+    let last = r.v.last_command.unwrap();
+
+    // The flight loop dies: neither reads nor writes. The vehicle's clock
+    // alone runs on, and it takes in whatever still arrives (1 ms of wall
+    // time a step lets a driver that sends by itself be heard; nothing is
+    // timed by it).
+    let commands = r.commands();
+    while r.v.now < last + 3.0 {
+        let t = r.v.now + DT;
+        r.v.service(t);
+        std::thread::sleep(std::time::Duration::from_millis(1));
+        r.v.receive(t);
+        if r.v.timed_out_at.is_none() {
+            assert!(r.v.serial_active && !r.v.emergency);
+        }
+    }
+    assert_eq!(r.commands(), commands, "nothing sent by itself");
+    let after = r.v.timed_out_at.unwrap() - last;
+    assert!(after > 0.2 && after <= 0.2 + DT + 1e-9, "{after} s");
+    assert!(r.v.emergency, "no transmitter: emergency mode");
+    assert_eq!(r.v.height, 0.0, "direct landing: 1 m at 0.5 m/s");
+
+    // A driver that reads again sees a landed vehicle with its motors
+    // off, latches the loss and cannot be activated.
+    r.t = r.v.now;
+    assert!(r.until(3, None, |r| r.d.control_lost()));
+    let s = r.cycle(None).0.unwrap();
+    assert!(!s.armed && !s.flying);
+    assert_eq!(r.d.write(r.t, DT, &cmd()), Err(AsctecError::ControlLost));
+    r.d.deactivate().unwrap();
+    r.settle_vehicle();
+    assert_eq!(r.d.activate(), Err(AsctecError::Refused));
+}
+
+#[test]
+fn deactivate_finalize_and_drop_hand_every_axis_back_at_once_and_send_nothing_more() {
+    let mut r = rig();
+    r.connect();
+    r.fly(1.0, cmd());
+    r.d.deactivate().unwrap();
+    r.settle_vehicle();
+    assert_eq!(r.commands(), 101);
+    let c = r.v.commands[100].1;
+    assert_eq!(c, CtrlInput::default(), "ctrl 0: every axis to the sticks");
+    assert!(!r.v.serial_active, "handed back at once");
+    assert_eq!(r.v.timeouts, 0, "not by the vehicle's timeout");
+
+    // Inactive for 3 s with a caller still writing: polls only.
+    let sent = r.d.bytes_sent();
+    let polls = r.v.polls;
+    for _ in 0..300 {
+        let (s, w) = r.cycle(Some(cmd()));
+        s.unwrap();
+        assert_eq!(w.unwrap().unwrap_err().kind(), ErrorKind::NotActive);
+    }
+    assert_eq!(r.commands(), 101);
+    let polled = (r.v.polls - polls) as u64;
+    assert_eq!(polled, 300);
+    assert_eq!(r.d.bytes_sent() - sent, 6 * polled, "nothing but polls");
+
+    // Finalize and drop of an active driver release the same way.
+    r.d.activate().unwrap();
+    r.fly(0.1, cmd());
+    r.d.finalize().unwrap();
+    r.v.receive(r.t);
+    wait(|| {
+        r.v.receive(r.t);
+        r.v.commands.last().unwrap().1 == CtrlInput::default()
+    });
+    assert!(!r.v.serial_active);
+
+    let mut r = rig();
+    r.connect();
+    r.fly(0.1, cmd());
+    let Rig { mut v, d, t } = r;
+    drop(d);
+    wait(|| {
+        v.receive(t);
+        v.commands.len() == 11
+    });
+    assert_eq!(v.commands[10].1, CtrlInput::default());
+    assert!(!v.serial_active);
 }
 
 #[test]
 fn vehicle_hang_up_is_disconnected() {
-    let (v, mut d) = setup();
+    let Rig { v, mut d, .. } = rig();
     d.configure().unwrap();
     drop(v);
     let e = d.read(0.0, 0.01).unwrap_err();

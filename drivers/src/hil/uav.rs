@@ -81,10 +81,13 @@ impl HilUavConfig {
 ///
 /// Deactivate and finalize publish **motors idle** (zero thrust, zero
 /// rates, no e-stop), not a hover command: an open-loop hover thrust with
-/// no feedback drifts and is no safe state, the real drivers (AscTec,
-/// MAVLink) send zero thrust on deactivate too, so swapping a backend does
-/// not change what deactivation does, and landing before deactivation is
-/// the flight loop's job (its watchdog lands the vehicle on link loss).
+/// no feedback drifts and is no safe state, and landing before
+/// deactivation is the flight loop's job (its watchdog lands the vehicle
+/// on link loss). The real drivers differ here: they send no zero thrust
+/// on deactivate but hand the vehicle to its own failsafe, pilot or land
+/// mode (AscTec: every axis back to the R/C; MAVLink: the land mode), see
+/// `drivers/README.md`; the plant's own failsafe
+/// (`quadrotor.failsafe`) is the simulated counterpart.
 /// [`Uav::emergency_stop`] publishes `estop = 1` with zero thrust.
 #[derive(Debug)]
 pub struct UavOverTopics {

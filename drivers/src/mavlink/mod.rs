@@ -24,25 +24,73 @@
 //!   param2 = 21196 (force disarm, also in flight), after a zero-thrust
 //!   setpoint.
 //!
+//! - Let go: `MAV_CMD_DO_SET_MODE` to the [`Release`] mode (PX4 AUTO.LAND,
+//!   main mode 4 sub mode 6, or AUTO.LOITER, sub mode 3; ArduCopter LAND 9
+//!   or LOITER 5).
+//! - `EXTENDED_SYS_STATE` (id 245): `landed_state`, which decides
+//!   *flying* when the vehicle sends it (PX4's `MAV_STATE_ACTIVE` only
+//!   means armed).
+//!
 //! Streaming: `write` sends a setpoint when at least `1 / stream_rate` s of
 //! simulated/loop time have passed since the last one (default 100 Hz), so
-//! a loop calling `write` at 50 Hz or more streams at ≥ 50 Hz; PX4 leaves
-//! OFFBOARD by itself when the stream stops (its failsafe).
+//! a loop calling `write` at 50 Hz or more streams at ≥ 50 Hz. The mode
+//! request goes out from `write`, after a setpoint (PX4 engages OFFBOARD
+//! only with a setpoint stream already arriving), and is repeated once a
+//! second of writes until the heartbeat shows the mode.
+//!
+//! # Silence
+//!
+//! What the driver sends, and when: `read` sends the ground station's
+//! 1 Hz `HEARTBEAT` and nothing else; `write` sends the setpoints and the
+//! mode request, only while active; the lifecycle calls send what they
+//! document. No thread, no timer: a caller that stops calling `write`
+//! stops the setpoint stream at once; the last setpoint is never repeated
+//! for it.
+//!
+//! What the vehicle does then:
+//! - PX4: OFFBOARD needs its offboard signal, lost when the newest
+//!   setpoint is older than `COM_OF_LOSS_T` (default 1 s; PX4
+//!   `src/modules/commander/HealthAndArmingChecks/checks/offboardCheck.cpp`).
+//!   It then switches to the mode of `COM_OBL_RC_ACT` at once, without
+//!   the `COM_FAIL_ACT_T` hold (`failsafe/failsafe.cpp`
+//!   `checkModeFallback`, user takeover *Always*); the default is
+//!   0 = Position mode, which needs a pilot on the sticks. Set
+//!   `COM_OBL_RC_ACT = 4` (Land) unless a safety pilot flies the fallback,
+//!   and `COM_OF_LOSS_T` no longer than the flight loop's own silence
+//!   budget (PX4 `commander_params.yaml`; the docs' "> 2 Hz" stream is the
+//!   same rule at `COM_OF_LOSS_T = 0.5 s`). The GCS heartbeat is a
+//!   separate failsafe (`NAV_DLL_ACT`, `COM_DL_LOSS_T`, default disabled).
+//! - ArduCopter: in GUIDED / GUIDED_NOGPS an attitude or rate target older
+//!   than `GUID_TIMEOUT` (default 3 s, range 0.1-5) makes it level, stop
+//!   rotating and hold altitude, still in GUIDED (`ArduCopter/mode_guided.cpp`
+//!   `angle_control_run`, `Parameters.cpp`); it does not land by itself.
+//!   Set `GUID_TIMEOUT` to the loop's silence budget (e.g. 0.5 s); a dead
+//!   loop also stops the GCS heartbeat, for the GCS failsafe
+//!   (`FS_GCS_ENABLE`) to land it.
+//!
+//! The driver's side: once the heartbeat has shown the offboard/guided
+//! mode while active, another mode means the vehicle (or its pilot) took
+//! over: the driver latches it ([`MavlinkError::ModeLost`],
+//! [`Mavlink::offboard_lost`]), refuses every `write` (nothing sent) and
+//! never asks for the mode again until `deactivate` and a deliberate
+//! `activate`. `deactivate`, `finalize` and dropping an active driver send
+//! no setpoint; if the vehicle last reported the offboard/guided mode they
+//! ask for the [`Release`] mode (default Land) at once rather than leaving
+//! it to fly the last setpoint until its timeout. Only the e-stop sends
+//! zero thrust (and a forced disarm).
 //!
 //! Not tried on a vehicle: PX4's and ArduPilot's acceptance of the mode
-//! request sequence (PX4 wants setpoints streaming before the switch:
-//! `activate` sends one and the loop keeps streaming; the request is
-//! repeated once a second until the heartbeat shows the mode), the thrust
-//! normalisation (ArduPilot's hover-thrust interpretation differs), and
-//! arming (left to the operator; [`Mavlink::request_arm`] exists).
+//! request sequence, the thrust normalisation (ArduPilot's hover-thrust
+//! interpretation differs), and arming (left to the operator;
+//! [`Mavlink::request_arm`] exists).
 
 use core::fmt;
 use std::io;
 use std::net::{SocketAddr, UdpSocket};
 
 use mavlink::dialects::common::{
-    AttitudeTargetTypemask, COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage,
-    MavModeFlag, MavState, MavType, SET_ATTITUDE_TARGET_DATA,
+    AttitudeTargetTypemask, COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd,
+    MavLandedState, MavMessage, MavModeFlag, MavState, MavType, SET_ATTITUDE_TARGET_DATA,
 };
 use mavlink::{MavHeader, MavlinkReader, MavlinkVersion};
 
@@ -55,6 +103,16 @@ use crate::validate::{self, Invalid, Monotonic};
 pub const PX4_MAIN_MODE_OFFBOARD: u32 = 6;
 /// ArduCopter mode GUIDED.
 pub const ARDUCOPTER_MODE_GUIDED: u32 = 4;
+/// PX4 main mode AUTO.
+pub const PX4_MAIN_MODE_AUTO: u32 = 4;
+/// PX4 AUTO sub mode LOITER (Hold).
+pub const PX4_SUB_MODE_AUTO_LOITER: u32 = 3;
+/// PX4 AUTO sub mode LAND.
+pub const PX4_SUB_MODE_AUTO_LAND: u32 = 6;
+/// ArduCopter mode LOITER.
+pub const ARDUCOPTER_MODE_LOITER: u32 = 5;
+/// ArduCopter mode LAND.
+pub const ARDUCOPTER_MODE_LAND: u32 = 9;
 /// `MAV_CMD_COMPONENT_ARM_DISARM` param2 that forces a disarm in flight.
 pub const FORCE_DISARM_MAGIC: f32 = 21196.0;
 /// Largest datagram read, bytes.
@@ -81,6 +139,28 @@ impl Autopilot {
         }
     }
 
+    /// `(param2, param3)` of `MAV_CMD_DO_SET_MODE` for the mode the
+    /// driver hands the vehicle to when it lets go.
+    pub fn release_mode_params(&self, release: Release) -> (f32, f32) {
+        let (main, sub) = match (self, release) {
+            (Self::Px4, Release::Land) => (PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_LAND),
+            (Self::Px4, Release::Hold) => (PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_LOITER),
+            (Self::ArduPilot { .. }, Release::Land) => (ARDUCOPTER_MODE_LAND, 0),
+            (Self::ArduPilot { .. }, Release::Hold) => (ARDUCOPTER_MODE_LOITER, 0),
+        };
+        (main as f32, sub as f32)
+    }
+
+    /// The heartbeat's `custom_mode` for `MAV_CMD_DO_SET_MODE`'s
+    /// `(param2, param3)`: PX4 packs main and sub mode into bytes 2 and 3
+    /// (`px4_custom_mode.h`), ArduPilot sends the mode number.
+    pub fn custom_mode(&self, param2: f32, param3: f32) -> u32 {
+        match self {
+            Self::Px4 => ((param2 as u32 & 0xff) << 16) | ((param3 as u32 & 0xff) << 24),
+            Self::ArduPilot { .. } => param2 as u32,
+        }
+    }
+
     /// Whether the heartbeat's `custom_mode` is the offboard mode.
     pub fn is_offboard(&self, custom_mode: u32) -> bool {
         match self {
@@ -88,6 +168,19 @@ impl Autopilot {
             Self::ArduPilot { mode } => custom_mode == *mode,
         }
     }
+}
+
+/// The mode the driver asks for when it lets go of the vehicle
+/// (`deactivate`, `finalize`, drop).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Release {
+    /// Land where it is (PX4 AUTO.LAND, ArduCopter LAND): the simulated
+    /// vehicle's failsafe too. Needs no position estimate.
+    #[default]
+    Land,
+    /// Hold position (PX4 AUTO.LOITER, ArduCopter LOITER); needs a
+    /// position estimate (motion capture indoors).
+    Hold,
 }
 
 /// Parameters of a MAVLink vehicle link.
@@ -114,6 +207,8 @@ pub struct MavlinkConfig {
     pub stream_rate: f64,
     /// No vehicle heartbeat for this long (s) is [`MavlinkError::Silent`].
     pub silence: f64,
+    /// The mode asked for when the driver lets go.
+    pub release: Release,
 }
 
 impl MavlinkConfig {
@@ -132,6 +227,7 @@ impl MavlinkConfig {
             max_rate: 6.0,
             stream_rate: 100.0,
             silence: 3.0,
+            release: Release::Land,
         }
     }
 }
@@ -238,6 +334,10 @@ pub enum MavlinkError {
     Invalid(Invalid),
     /// Commanded while not active (or after an e-stop).
     NotActive(State),
+    /// The vehicle left the offboard/guided mode while active (its
+    /// offboard-loss failsafe, its pilot's mode switch): commands are
+    /// refused until `deactivate` and `activate`.
+    ModeLost,
     /// A lifecycle transition not allowed from the current state.
     Transition(TransitionError),
 }
@@ -254,6 +354,9 @@ impl fmt::Display for MavlinkError {
             Self::Malformed(e) => write!(f, "{e}"),
             Self::Invalid(e) => write!(f, "{e}"),
             Self::NotActive(s) => write!(f, "not allowed in state {s:?}"),
+            Self::ModeLost => f.write_str(
+                "the vehicle left the offboard/guided mode (its failsafe or its pilot); deactivate and activate to command again",
+            ),
             Self::Transition(e) => write!(f, "{e}"),
         }
     }
@@ -268,7 +371,7 @@ impl Error for MavlinkError {
             Self::Silent => ErrorKind::Timeout,
             Self::Malformed(_) => ErrorKind::Malformed,
             Self::Invalid(e) => e.kind(),
-            Self::NotActive(_) | Self::Transition(_) => ErrorKind::NotActive,
+            Self::NotActive(_) | Self::ModeLost | Self::Transition(_) => ErrorKind::NotActive,
         }
     }
 }
@@ -303,6 +406,14 @@ pub struct Mavlink {
     last_mode_request: Option<f64>,
     sent_setpoints: u64,
     malformed: u64,
+    /// `EXTENDED_SYS_STATE.landed_state`, once one arrived.
+    landed: Option<MavLandedState>,
+    /// The heartbeat showed the offboard mode since the last `activate`.
+    engaged: bool,
+    /// The vehicle left it since (latched until the next `activate`).
+    lost: bool,
+    datagrams_out: u64,
+    datagrams_in: u64,
 }
 
 impl Mavlink {
@@ -329,6 +440,11 @@ impl Mavlink {
             last_mode_request: None,
             sent_setpoints: 0,
             malformed: 0,
+            landed: None,
+            engaged: false,
+            lost: false,
+            datagrams_out: 0,
+            datagrams_in: 0,
         }
     }
 
@@ -363,6 +479,23 @@ impl Mavlink {
         self.sent_setpoints
     }
 
+    /// Whether the vehicle left the offboard/guided mode since the last
+    /// `activate` (see the module documentation); `write` is refused
+    /// while it has.
+    pub fn offboard_lost(&self) -> bool {
+        self.lost
+    }
+
+    /// Datagrams sent so far (every message is one).
+    pub fn datagrams_sent(&self) -> u64 {
+        self.datagrams_out
+    }
+
+    /// Datagrams received so far (valid or not).
+    pub fn datagrams_received(&self) -> u64 {
+        self.datagrams_in
+    }
+
     fn send(&mut self, msg: &MavMessage) -> Result<(), MavlinkError> {
         let header = MavHeader {
             system_id: u32::from(self.config.own_system),
@@ -375,7 +508,10 @@ impl Mavlink {
             return Err(MavlinkError::Io(io::ErrorKind::NotConnected));
         };
         match s.send_to(&bytes, self.config.vehicle) {
-            Ok(_) => Ok(()),
+            Ok(_) => {
+                self.datagrams_out += 1;
+                Ok(())
+            }
             // A vehicle not listening yet (ICMP unreachable) is not fatal.
             Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(()),
             Err(e) => Err(MavlinkError::Io(e.kind())),
@@ -411,14 +547,31 @@ impl Mavlink {
         self.send(&msg)
     }
 
-    fn request_mode(&mut self, time: Option<f64>) -> Result<(), MavlinkError> {
-        let (p2, p3) = self.config.autopilot.set_mode_params();
+    /// `MAV_CMD_DO_SET_MODE` with a custom mode `(param2, param3)`.
+    fn set_mode(&mut self, (p2, p3): (f32, f32)) -> Result<(), MavlinkError> {
         let p1 = f32::from(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits());
-        self.last_mode_request = time.or(self.last_mode_request);
         self.command_long(
             MavCmd::MAV_CMD_DO_SET_MODE,
             [p1, p2, p3, 0.0, 0.0, 0.0, 0.0],
         )
+    }
+
+    fn request_mode(&mut self, time: f64) -> Result<(), MavlinkError> {
+        self.last_mode_request = Some(time);
+        self.set_mode(self.config.autopilot.set_mode_params())
+    }
+
+    /// Ask for the [`Release`] mode if the vehicle last reported the
+    /// offboard mode (otherwise its pilot's mode is left alone).
+    fn let_go(&mut self) -> Result<(), MavlinkError> {
+        if !self.offboard_engaged() {
+            return Ok(());
+        }
+        let release = self
+            .config
+            .autopilot
+            .release_mode_params(self.config.release);
+        self.set_mode(release)
     }
 
     fn time_ms(time: f64) -> u32 {
@@ -461,11 +614,28 @@ impl Mavlink {
                     system_status: hb.system_status as u8,
                 });
                 self.last_heartbeat = Some(time);
+                self.watch_mode(hb.custom_mode);
             }
             MavMessage::SYS_STATUS(s) => {
                 self.battery_mv = (s.voltage_battery != u16::MAX).then_some(s.voltage_battery);
             }
+            MavMessage::EXTENDED_SYS_STATE(s) => {
+                self.landed = (s.landed_state != MavLandedState::MAV_LANDED_STATE_UNDEFINED)
+                    .then_some(s.landed_state);
+            }
             _ => {}
+        }
+    }
+
+    /// While active: the heartbeat's mode engaged or left (latched).
+    fn watch_mode(&mut self, custom_mode: u32) {
+        if !self.life.is_active() {
+            return;
+        }
+        if self.config.autopilot.is_offboard(custom_mode) {
+            self.engaged = true;
+        } else if self.engaged {
+            self.lost = true;
         }
     }
 
@@ -498,44 +668,49 @@ impl Lifecycle for Mavlink {
         Ok(self.life.go(State::Inactive)?)
     }
 
-    /// Needs a vehicle heartbeat (read at least once); sends one neutral
-    /// setpoint (zero rates and thrust) and the offboard/guided mode
-    /// request, repeated once a second by `read` until the heartbeat
-    /// shows the mode.
+    /// Needs a vehicle heartbeat (read at least once). Sends nothing: the
+    /// first `write` starts the setpoint stream and asks for the
+    /// offboard/guided mode.
     fn activate(&mut self) -> Result<(), MavlinkError> {
         self.life.check(State::Active)?;
         if self.heartbeat.is_none() {
             return Err(MavlinkError::Silent);
         }
-        let t = self.clock.last().unwrap_or(0.0);
-        let zero = self.zero();
-        self.send_setpoint(t, &zero)?;
-        self.request_mode(Some(t))?;
         self.last_setpoint = None;
+        self.last_mode_request = None;
+        self.engaged = false;
+        self.lost = false;
         Ok(self.life.go(State::Active)?)
     }
 
-    /// Sends one zero-thrust setpoint and stops streaming (the vehicle's
-    /// offboard-loss failsafe takes over).
+    /// Stops the stream (no setpoint sent) and, if the vehicle last
+    /// reported the offboard mode, asks for the [`Release`] mode at once;
+    /// then sends nothing but `read`'s heartbeat.
     fn deactivate(&mut self) -> Result<(), MavlinkError> {
         self.life.go(State::Inactive)?;
-        let t = self.clock.last().unwrap_or(0.0);
-        let zero = self.zero();
-        self.send_setpoint(t, &zero)
+        self.let_go()
     }
 
-    /// Sends a zero-thrust setpoint if it was active, then closes the
+    /// Lets go as `deactivate` does if it was active, then closes the
     /// socket.
     fn finalize(&mut self) -> Result<(), MavlinkError> {
         let was_active = self.life.is_active();
         self.life.go(State::Finalized)?;
         if was_active {
-            let t = self.clock.last().unwrap_or(0.0);
-            let zero = self.zero();
-            let _ = self.send_setpoint(t, &zero);
+            let _ = self.let_go();
         }
         self.socket = None;
         Ok(())
+    }
+}
+
+impl Drop for Mavlink {
+    /// An active driver dropped (a caller that panicked or forgot to
+    /// deactivate) lets go as `deactivate` does, best effort.
+    fn drop(&mut self) {
+        if self.life.is_active() && self.socket.is_some() {
+            let _ = self.let_go();
+        }
     }
 }
 
@@ -547,11 +722,12 @@ impl Uav for Mavlink {
         }
     }
 
-    /// Drains the socket, sends the 1 Hz ground-station heartbeat (and
-    /// repeats the mode request while active and not yet engaged), and
-    /// returns the vehicle's status: armed and flying from its heartbeat,
-    /// battery voltage from `SYS_STATUS` (0 V until one arrives or when
-    /// the vehicle reports it unknown).
+    /// Drains the socket, sends the 1 Hz ground-station heartbeat (its
+    /// only message), and returns the vehicle's status: armed from its
+    /// heartbeat, flying from `EXTENDED_SYS_STATE.landed_state` (in air,
+    /// taking off or landing) or, before one arrives, from the heartbeat's
+    /// `MAV_STATE_ACTIVE`, battery voltage from `SYS_STATUS` (0 V until
+    /// one arrives or when the vehicle reports it unknown).
     fn read(&mut self, time: f64, period: f64) -> Result<UavStatus, MavlinkError> {
         if !self.life.is_readable() {
             return Err(MavlinkError::NotActive(self.life.state()));
@@ -575,7 +751,10 @@ impl Uav for Mavlink {
                 return Err(MavlinkError::Io(io::ErrorKind::NotConnected));
             };
             let n = match s.recv_from(&mut buf) {
-                Ok((n, _)) => n,
+                Ok((n, _)) => {
+                    self.datagrams_in += 1;
+                    n
+                }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
                 Err(e)
                     if matches!(
@@ -619,12 +798,6 @@ impl Uav for Mavlink {
         let Some(hb) = self.heartbeat else {
             return Err(MavlinkError::Silent);
         };
-        if self.life.is_active()
-            && !self.config.autopilot.is_offboard(hb.custom_mode)
-            && self.last_mode_request.is_none_or(|last| time - last >= 1.0)
-        {
-            self.request_mode(Some(time))?;
-        }
         let battery_voltage = match self.battery_mv {
             Some(mv) => validate::in_range(f64::from(mv) * 1e-3, 0.0, 100.0)?,
             None => 0.0,
@@ -632,17 +805,25 @@ impl Uav for Mavlink {
         Ok(UavStatus {
             t: time,
             armed: hb.base_mode & MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED.bits() != 0,
-            flying: hb.system_status == MavState::MAV_STATE_ACTIVE as u8,
+            flying: match self.landed {
+                Some(s) => s != MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+                None => hb.system_status == MavState::MAV_STATE_ACTIVE as u8,
+            },
             battery_voltage,
         })
     }
 
     /// Sends a `SET_ATTITUDE_TARGET` (body rates + normalised thrust) when
-    /// `1 / stream_rate` s have passed since the last one; the command is
-    /// validated every call.
+    /// `1 / stream_rate` s have passed since the last one, then, until the
+    /// heartbeat shows the offboard mode, the mode request once a second;
+    /// the command is validated every call. Refused (nothing sent) unless
+    /// active, or once the vehicle left the mode ([`MavlinkError::ModeLost`]).
     fn write(&mut self, time: f64, period: f64, command: &UavCommand) -> Result<(), MavlinkError> {
         if !self.life.is_active() {
             return Err(MavlinkError::NotActive(self.life.state()));
+        }
+        if self.lost {
+            return Err(MavlinkError::ModeLost);
         }
         validate::cycle(time, period)?;
         validate::in_range(command.thrust, 0.0, self.config.max_thrust)?;
@@ -656,6 +837,13 @@ impl Uav for Mavlink {
         {
             self.last_setpoint = Some(time);
             self.send_setpoint(time, command)?;
+        }
+        if !self.engaged
+            && self
+                .last_mode_request
+                .is_none_or(|last| time < last || time - last >= 1.0)
+        {
+            self.request_mode(time)?;
         }
         Ok(())
     }
@@ -679,5 +867,7 @@ impl Uav for Mavlink {
     }
 }
 
+#[cfg(test)]
+mod fake;
 #[cfg(test)]
 mod tests;

@@ -1,3 +1,4 @@
+use super::fake::FakeVehicle;
 use super::*;
 use crate::testutil::SplitMix;
 use mavlink::dialects::common::{MavSysStatusSensor, SYS_STATUS_DATA};
@@ -18,8 +19,7 @@ fn heartbeat(armed: bool, custom_mode: u32, state: MavState) -> MavMessage {
         mavtype: MavType::MAV_TYPE_QUADROTOR,
         autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
         base_mode: if armed {
-            MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
-                | MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED | MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         } else {
             MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         },
@@ -100,176 +100,206 @@ fn parser_never_panics_on_random_bytes() {
     }
 }
 
-/// A fake vehicle on 127.0.0.1: sends heartbeats and SYS_STATUS,
-/// records what the ground station sends.
-struct FakeVehicle {
-    socket: UdpSocket,
-    gcs: Option<SocketAddr>,
-    setpoints: Vec<SET_ATTITUDE_TARGET_DATA>,
-    commands: Vec<COMMAND_LONG_DATA>,
-    gcs_heartbeats: usize,
-    seq: u8,
+const DT: f64 = 0.01;
+
+/// The driver against [`FakeVehicle`] on 127.0.0.1, in lockstep: each
+/// cycle the vehicle runs to the cycle's time, the driver reads until it
+/// has every datagram the vehicle sent (bounded), and the vehicle takes in
+/// every datagram the driver sent at the time it was sent. Time is the
+/// test's; no check depends on wall-clock durations.
+struct Rig {
+    v: FakeVehicle,
+    d: Mavlink,
+    t: f64,
 }
 
-impl FakeVehicle {
-    fn new() -> Self {
-        let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
-        socket
-            .set_read_timeout(Some(Duration::from_millis(200)))
-            .unwrap();
-        Self {
-            socket,
-            gcs: None,
-            setpoints: Vec::new(),
-            commands: Vec::new(),
-            gcs_heartbeats: 0,
-            seq: 0,
-        }
-    }
-
-    fn addr(&self) -> SocketAddr {
-        self.socket.local_addr().unwrap()
-    }
-
-    fn send(&mut self, to: SocketAddr, msg: &MavMessage) {
-        self.seq = self.seq.wrapping_add(1);
-        self.socket
-            .send_to(&encode(hdr(1, self.seq), msg), to)
-            .unwrap();
-    }
-
-    /// Receive until `done` or a bounded deadline.
-    fn pump(&mut self, done: impl Fn(&Self) -> bool) -> bool {
-        let deadline = Instant::now() + Duration::from_secs(5);
-        let mut buf = [0u8; 2048];
-        while !done(self) {
-            if Instant::now() > deadline {
-                return false;
-            }
-            let Ok((n, from)) = self.socket.recv_from(&mut buf) else {
-                continue;
-            };
-            self.gcs = Some(from);
-            let mut got = Vec::new();
-            let _ = parse_datagram(&buf[..n], |h, m| got.push((h, m)));
-            for (h, m) in got {
-                assert_eq!(h.system_id, 255);
-                match m {
-                    MavMessage::SET_ATTITUDE_TARGET(s) => self.setpoints.push(s),
-                    MavMessage::COMMAND_LONG(c) => self.commands.push(c),
-                    MavMessage::HEARTBEAT(hb) => {
-                        assert_eq!(hb.mavtype, MavType::MAV_TYPE_GCS);
-                        self.gcs_heartbeats += 1;
-                    }
-                    other => panic!("unexpected {other:?}"),
-                }
-            }
-        }
-        true
-    }
-}
-
-fn link(v: &FakeVehicle, silence: f64) -> Mavlink {
+fn rig_for(autopilot: Autopilot) -> Rig {
+    let v = FakeVehicle::new(autopilot);
     let mut c = MavlinkConfig::px4("127.0.0.1:0".parse().unwrap(), v.addr());
-    c.silence = silence;
-    Mavlink::new(c)
+    c.autopilot = autopilot;
+    Rig {
+        v,
+        d: Mavlink::new(c),
+        t: 0.0,
+    }
 }
 
-/// Read cycles (bounded) until the driver has seen a heartbeat.
-fn read_until_heartbeat(d: &mut Mavlink, t: &mut f64, want: impl Fn(&Mavlink) -> bool) {
-    let deadline = Instant::now() + Duration::from_secs(5);
-    loop {
-        let _ = d.read(*t, 0.01);
-        if want(d) {
-            return;
+fn rig() -> Rig {
+    rig_for(Autopilot::Px4)
+}
+
+/// A command: 12 N (0.4 of 30 N), (0.2, −0.4, 0.8) rad/s.
+fn cmd() -> UavCommand {
+    UavCommand {
+        thrust: 12.0,
+        rates: Vector3::new(0.2, -0.4, 0.8),
+    }
+}
+
+type Step = (
+    Result<UavStatus, MavlinkError>,
+    Option<Result<(), MavlinkError>>,
+);
+
+impl Rig {
+    /// Read at `t` until the driver has every datagram the vehicle sent.
+    fn read(&mut self) -> Result<UavStatus, MavlinkError> {
+        let mut r = self.d.read(self.t, DT);
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while self.d.datagrams_received() < self.v.datagrams_out {
+            assert!(
+                Instant::now() < deadline,
+                "the vehicle's datagrams did not arrive within 5 s"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+            r = self.d.read(self.t, DT);
         }
-        assert!(Instant::now() < deadline, "no heartbeat reached the driver");
-        *t += 0.001;
-        std::thread::sleep(Duration::from_millis(1));
+        r
+    }
+
+    fn settle_vehicle(&mut self) {
+        self.v.receive(self.t, self.d.datagrams_sent());
+    }
+
+    /// One cycle of `DT`: the vehicle, a read, an optional write.
+    fn cycle(&mut self, command: Option<UavCommand>) -> Step {
+        self.t += DT;
+        self.v.service(self.t);
+        let status = self.read();
+        let write = command.map(|c| self.d.write(self.t, DT, &c));
+        self.settle_vehicle();
+        (status, write)
+    }
+
+    /// Cycles (at most `max`) until `done`; whether it happened.
+    fn until(
+        &mut self,
+        max: usize,
+        command: Option<UavCommand>,
+        mut done: impl FnMut(&Rig) -> bool,
+    ) -> bool {
+        (0..max).any(|_| {
+            let _ = self.cycle(command);
+            done(self)
+        })
+    }
+
+    /// Cycle for `seconds`, every write accepted.
+    fn fly(&mut self, seconds: f64, command: UavCommand) {
+        for _ in 0..(seconds / DT).round() as usize {
+            let (s, w) = self.cycle(Some(command));
+            s.unwrap();
+            w.unwrap().unwrap();
+        }
+    }
+
+    /// Configure, cycle until the vehicle's heartbeat arrives (it learns
+    /// the ground station's address from the driver's first heartbeat and
+    /// answers from its next one), activate.
+    fn connect(&mut self) {
+        self.d.configure().unwrap();
+        assert!(self.until(300, None, |r| r.d.vehicle_heartbeat().is_some()));
+        self.d.activate().unwrap();
+    }
+
+    /// Connect, then write until the heartbeat shows the offboard mode.
+    fn engage(&mut self) {
+        self.connect();
+        assert!(self.until(300, Some(cmd()), |r| r.d.offboard_engaged()));
+    }
+
+    /// `MAV_CMD_DO_SET_MODE` commands the vehicle took in so far.
+    fn mode_requests(&self) -> usize {
+        self.v
+            .commands
+            .iter()
+            .filter(|(_, c)| c.command == MavCmd::MAV_CMD_DO_SET_MODE)
+            .count()
     }
 }
 
 #[test]
-fn fake_vehicle_on_loopback_rate_values_mode_and_stop() {
-    let mut v = FakeVehicle::new();
-    let mut d = link(&v, 10.0);
-    let cmd = UavCommand {
-        thrust: 12.0,
-        rates: Vector3::new(0.2, -0.4, 0.8),
-    };
+fn fake_vehicle_on_loopback_values_stream_rate_mode_and_stop() {
+    let mut r = rig();
     assert_eq!(
-        d.write(0.0, 0.01, &cmd).unwrap_err().kind(),
+        r.d.write(0.0, DT, &cmd()).unwrap_err().kind(),
         ErrorKind::NotActive
     );
-    d.configure().unwrap();
-    assert_eq!(d.activate().unwrap_err(), MavlinkError::Silent);
-    let mut t = 0.0;
-    // The first read sends the GCS heartbeat; the vehicle learns our
-    // address from it and answers.
-    let _ = d.read(t, 0.01);
-    assert!(v.pump(|v| v.gcs_heartbeats == 1));
-    let gcs = v.gcs.unwrap();
-    v.send(gcs, &heartbeat(true, 3 << 16, MavState::MAV_STATE_STANDBY));
-    v.send(gcs, &sys_status(11_800));
-    v.socket.send_to(b"\xfd\x09garbage", gcs).unwrap();
-    read_until_heartbeat(&mut d, &mut t, |d| {
-        d.vehicle_heartbeat().is_some() && d.malformed_datagrams() == 1
-    });
-    // SYS_STATUS may lag the heartbeat by a cycle.
-    let s = loop {
-        t += 0.001;
-        let s = d.read(t, 0.01).unwrap();
-        if s.battery_voltage > 0.0 {
-            break s;
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    };
-    assert!(s.armed && !s.flying && (s.battery_voltage - 11.8).abs() < 1e-9);
-    assert!(!d.offboard_engaged());
+    r.d.configure().unwrap();
+    assert_eq!(r.d.activate().unwrap_err(), MavlinkError::Silent);
+    // The first read sends the GCS heartbeat: the vehicle learns the
+    // address from it.
+    let _ = r.cycle(None);
+    assert_eq!(r.v.gcs_heartbeats, 1);
+    let gcs = r.v.gcs().unwrap();
+    r.v.send(&sys_status(11_800));
+    r.v.send_bytes(gcs, b"\xfd\x09garbage");
+    assert!(r.until(200, None, |r| r.d.vehicle_heartbeat().is_some()
+        && r.d.malformed_datagrams() == 1));
+    let s = r.cycle(None).0.unwrap();
+    assert!(s.armed && s.flying && (s.battery_voltage - 11.8).abs() < 1e-9);
+    assert!(!r.d.offboard_engaged());
 
-    // Activation: one neutral setpoint and the OFFBOARD request.
-    d.activate().unwrap();
-    assert!(v.pump(|v| v.setpoints.len() == 1 && v.commands.len() == 1));
-    assert_eq!(v.setpoints[0].thrust, 0.0);
-    let c = &v.commands[0];
-    assert_eq!(c.command, MavCmd::MAV_CMD_DO_SET_MODE);
-    assert_eq!((c.param1, c.param2, c.target_system), (1.0, 6.0, 1));
+    // Activation sends nothing; a disarmed vehicle refuses OFFBOARD, and
+    // the request goes with the setpoints, once a second.
+    r.v.armed = false;
+    let sent = r.d.datagrams_sent();
+    r.d.activate().unwrap();
+    assert_eq!(r.d.datagrams_sent(), sent);
+    r.fly(2.5, cmd());
+    assert_eq!(r.v.setpoints.len(), 250);
+    assert_eq!((r.mode_requests(), r.v.refused_modes), (3, 3));
+    for (_, c) in &r.v.commands {
+        assert_eq!((c.param1, c.param2, c.target_system), (1.0, 6.0, 1));
+    }
+    // Armed: the next request engages; once the heartbeat shows it, no
+    // more requests.
+    r.v.armed = true;
+    assert!(r.until(300, Some(cmd()), |r| r.d.offboard_engaged()));
+    assert!(r.v.offboard());
+    let requests = r.mode_requests();
+    r.fly(2.0, cmd());
+    assert_eq!(r.mode_requests(), requests);
 
     // Refused commands send nothing.
+    let sent = r.d.datagrams_sent();
     for bad in [
         UavCommand {
             thrust: f64::NAN,
-            ..cmd
+            ..cmd()
         },
         UavCommand {
             thrust: 31.0,
-            ..cmd
+            ..cmd()
         },
         UavCommand {
             thrust: -1.0,
-            ..cmd
+            ..cmd()
         },
         UavCommand {
             rates: Vector3::new(0.0, 7.0, 0.0),
-            ..cmd
+            ..cmd()
         },
     ] {
-        assert!(d.write(t, 0.01, &bad).is_err());
+        assert!(r.d.write(r.t, DT, &bad).is_err());
     }
+    assert_eq!(r.d.datagrams_sent(), sent);
 
-    // Stream rate: 1 s of a 1 kHz loop sends 100 setpoints (100 Hz
-    // cap), 1 s of a 50 Hz loop sends 50 (every cycle).
-    let t0 = (t * 1e3).ceil() / 1e3 + 1.0;
+    // Stream rate: 1 s of a 1 kHz loop sends 100 setpoints (100 Hz cap),
+    // 1 s of a 50 Hz loop sends 50 (every cycle).
+    let before = r.v.setpoints.len();
+    let t0 = (r.t * 1e3).ceil() / 1e3 + 0.01;
     for i in 0..1000 {
-        d.write(t0 + f64::from(i) * 1e-3, 1e-3, &cmd).unwrap();
+        r.d.write(t0 + f64::from(i) * 1e-3, 1e-3, &cmd()).unwrap();
     }
     let t1 = t0 + 1.0;
     for i in 0..50 {
-        d.write(t1 + f64::from(i) * 0.02, 0.02, &cmd).unwrap();
+        r.d.write(t1 + f64::from(i) * 0.02, 0.02, &cmd()).unwrap();
     }
-    assert!(v.pump(|v| v.setpoints.len() == 1 + 100 + 50));
-    assert_eq!(d.setpoints_sent(), 151);
-    for s in &v.setpoints[1..] {
+    r.t = t1 + 1.0;
+    r.settle_vehicle();
+    assert_eq!(r.v.setpoints.len(), before + 150);
+    for (_, s) in &r.v.setpoints {
         assert_eq!(s.type_mask.bits(), 128, "attitude ignored");
         assert_eq!(s.thrust, 0.4, "12 N of 30 N");
         assert_eq!(
@@ -279,49 +309,217 @@ fn fake_vehicle_on_loopback_rate_values_mode_and_stop() {
         assert_eq!((s.target_system, s.target_component), (1, 1));
     }
     // Time stamps of the 1 kHz part: 10 ms apart.
-    let ms: Vec<u32> = v.setpoints[1..101].iter().map(|s| s.time_boot_ms).collect();
+    let ms: Vec<u32> = r.v.setpoints[before..before + 100]
+        .iter()
+        .map(|(_, s)| s.time_boot_ms)
+        .collect();
     assert!(ms.windows(2).all(|w| w[1] - w[0] == 10), "{ms:?}");
 
-    // The request repeats once a second until the mode shows; then the
-    // heartbeat says OFFBOARD and flying.
-    t = t1 + 1.0;
-    let _ = d.read(t, 0.01);
-    assert!(v.pump(|v| v.commands.len() == 2));
-    v.send(gcs, &heartbeat(true, 6 << 16, MavState::MAV_STATE_ACTIVE));
-    read_until_heartbeat(&mut d, &mut t, |d| d.offboard_engaged());
-    let s = d.read(t + 0.001, 0.01).unwrap();
-    assert!(s.armed && s.flying);
-
     // E-stop: zero thrust and a forced disarm, then nothing accepted.
-    d.emergency_stop().unwrap();
-    assert!(v.pump(|v| v.commands.len() == 3 && v.setpoints.len() == 152));
-    assert_eq!(v.setpoints[151].thrust, 0.0);
-    let c = &v.commands[2];
+    let (setpoints, commands) = (r.v.setpoints.len(), r.v.commands.len());
+    r.d.emergency_stop().unwrap();
+    r.settle_vehicle();
+    assert_eq!(r.v.setpoints.len(), setpoints + 1);
+    assert_eq!(r.v.setpoints[setpoints].1.thrust, 0.0);
+    assert_eq!(r.v.commands.len(), commands + 1);
+    let c = &r.v.commands[commands].1;
     assert_eq!(c.command, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM);
     assert_eq!((c.param1, c.param2), (0.0, FORCE_DISARM_MAGIC));
+    assert!(!r.v.armed);
     assert_eq!(
-        d.write(t + 0.01, 0.01, &cmd).unwrap_err().kind(),
+        r.d.write(r.t + DT, DT, &cmd()).unwrap_err().kind(),
         ErrorKind::NotActive
     );
 
-    // Silence: no heartbeat for more than 10 s of loop time.
-    let e = d.read(t + 10.5, 0.01).unwrap_err();
+    // Silence: no heartbeat for more than 3 s of loop time.
+    let e = r.d.read(r.t + 3.5, DT).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Timeout);
     assert!(
         e.to_string()
             .starts_with("MAVLink vehicle (UDP): no HEARTBEAT")
     );
-    d.finalize().unwrap();
+    r.d.finalize().unwrap();
+}
+
+#[test]
+fn a_written_driver_keeps_px4_in_offboard_and_a_caller_that_stops_writing_trips_its_failsafe() {
+    let mut r = rig();
+    r.engage();
+    // 5 s of a 100 Hz loop: OFFBOARD throughout.
+    for _ in 0..500 {
+        let (s, w) = r.cycle(Some(cmd()));
+        s.unwrap();
+        w.unwrap().unwrap();
+        assert!(r.v.offboard() && r.v.timeouts == 0);
+    }
+
+    // The loop stays alive (reads, so GCS heartbeats) but writes nothing:
+    // PX4 leaves OFFBOARD for COM_OBL_RC_ACT's mode COM_OF_LOSS_T after
+    // the last setpoint it received; the driver repeats nothing.
+    let last = r.v.last_setpoint.unwrap();
+    let setpoints = r.v.setpoints.len();
+    let hb = r.v.gcs_heartbeats;
+    assert!(r.until(200, None, |r| r.v.timeouts == 1));
+    let after = r.v.timed_out_at.unwrap() - last;
+    assert!(
+        after > 1.0 && after <= 1.0 + DT + 1e-9,
+        "OFFBOARD left {after} s after the last setpoint"
+    );
+    assert_eq!(r.v.custom_mode, r.v.loss_mode, "AUTO.LAND");
+    assert_eq!(r.v.setpoints.len(), setpoints, "nothing re-sent");
+    assert!(r.v.gcs_heartbeats > hb, "the loop was alive");
+
+    // The driver sees the mode in the next heartbeat and commands no
+    // more: a refused write sends nothing, and it never asks for OFFBOARD
+    // again while the caller keeps writing for 4 s.
+    assert!(r.until(110, None, |r| r.d.offboard_lost()));
+    let requests = r.mode_requests();
+    for _ in 0..400 {
+        let (_, w) = r.cycle(Some(cmd()));
+        assert_eq!(w.unwrap(), Err(MavlinkError::ModeLost));
+    }
+    assert_eq!(r.v.setpoints.len(), setpoints);
+    assert_eq!(r.mode_requests(), requests);
+    let e = MavlinkError::ModeLost;
+    assert_eq!(e.kind(), ErrorKind::NotActive);
+    assert!(e.to_string().contains("left the offboard/guided mode"));
+
+    // The vehicle lands and disarms (COM_DISARM_LAND), as its status
+    // shows.
+    assert!(r.until(600, None, |r| {
+        r.d.vehicle_heartbeat()
+            .is_some_and(|h| h.base_mode & 128 == 0)
+    }));
+    let s = r.cycle(None).0.unwrap();
+    assert!(!s.armed && !s.flying, "{s:?}");
+}
+
+#[test]
+fn a_dead_loop_trips_px4s_offboard_loss_on_the_vehicles_clock() {
+    let mut r = rig();
+    r.engage();
+    r.fly(1.0, cmd());
+    let last = r.v.last_setpoint.unwrap();
+    let hb = r.v.gcs_heartbeats;
+    let setpoints = r.v.setpoints.len();
+    // Neither reads nor writes: the vehicle's clock alone runs on, and it
+    // takes in whatever still arrives (1 ms of wall time a step lets a
+    // driver that sends by itself be heard; nothing is timed by it).
+    while r.v.now < last + 2.0 {
+        let t = r.v.now + DT;
+        r.v.service(t);
+        std::thread::sleep(Duration::from_millis(1));
+        r.v.drain(t);
+        if r.v.timed_out_at.is_none() {
+            assert!(r.v.offboard());
+        }
+    }
+    assert_eq!(r.v.setpoints.len(), setpoints, "nothing sent by itself");
+    let after = r.v.timed_out_at.unwrap() - last;
+    assert!(after > 1.0 && after <= 1.0 + DT + 1e-9, "{after} s");
+    assert_eq!(r.v.custom_mode, r.v.loss_mode);
+    assert_eq!(r.v.gcs_heartbeats, hb, "the GCS heartbeat stopped too");
+}
+
+#[test]
+fn deactivate_finalize_and_drop_ask_for_land_and_send_nothing_more() {
+    let mut r = rig();
+    r.engage();
+    r.fly(1.0, cmd());
+    let setpoints = r.v.setpoints.len();
+    let commands = r.v.commands.len();
+    r.d.deactivate().unwrap();
+    r.settle_vehicle();
+    assert_eq!(
+        r.v.setpoints.len(),
+        setpoints,
+        "no setpoint, no zero thrust"
+    );
+    assert_eq!(r.v.commands.len(), commands + 1);
+    let c = &r.v.commands[commands].1;
+    assert_eq!(c.command, MavCmd::MAV_CMD_DO_SET_MODE);
+    assert_eq!((c.param1, c.param2, c.param3), (1.0, 4.0, 6.0), "AUTO.LAND");
+    assert_eq!(r.v.custom_mode, r.v.loss_mode, "landing at once");
+    assert_eq!(r.v.timeouts, 0, "not by the vehicle's timeout");
+
+    // Inactive for 3 s with a caller still writing: the GCS heartbeat
+    // only.
+    let sent = r.d.datagrams_sent();
+    let hb = r.v.gcs_heartbeats;
+    for _ in 0..300 {
+        let (s, w) = r.cycle(Some(cmd()));
+        s.unwrap();
+        assert_eq!(w.unwrap().unwrap_err().kind(), ErrorKind::NotActive);
+    }
+    assert_eq!(r.v.setpoints.len(), setpoints);
+    assert_eq!(r.v.commands.len(), commands + 1);
+    let heartbeats = (r.v.gcs_heartbeats - hb) as u64;
+    assert_eq!(heartbeats, 3);
+    assert_eq!(r.d.datagrams_sent() - sent, heartbeats);
+
+    // A driver that never engaged leaves the pilot's mode alone.
+    let mut r = rig();
+    r.connect();
+    let mode = r.v.custom_mode;
+    r.d.deactivate().unwrap();
+    let _ = r.cycle(None);
+    assert_eq!((r.v.commands.len(), r.v.custom_mode), (0, mode));
+
+    // Finalize and drop of an engaged driver land it the same way.
+    let mut r = rig();
+    r.engage();
+    r.d.finalize().unwrap();
+    r.settle_vehicle();
+    assert_eq!(r.v.custom_mode, r.v.loss_mode);
+    let mut r = rig();
+    r.engage();
+    let total = r.d.datagrams_sent() + 1;
+    let Rig { mut v, d, t } = r;
+    drop(d);
+    v.receive(t, total);
+    assert_eq!(v.custom_mode, v.loss_mode);
+}
+
+#[test]
+fn arducopter_levels_after_guid_timeout_stays_guided_and_deactivate_lands() {
+    let mut r = rig_for(Autopilot::ArduPilot {
+        mode: ARDUCOPTER_MODE_GUIDED,
+    });
+    r.engage();
+    assert_eq!(r.v.custom_mode, ARDUCOPTER_MODE_GUIDED);
+    r.fly(1.0, cmd());
+    let last = r.v.last_setpoint.unwrap();
+    assert!(r.until(400, None, |r| r.v.timeouts == 1));
+    let after = r.v.timed_out_at.unwrap() - last;
+    assert!(
+        after > 3.0 && after <= 3.0 + DT + 1e-9,
+        "levelled {after} s after the last setpoint"
+    );
+    assert!(
+        r.v.holding && r.v.offboard(),
+        "level and hold, still GUIDED"
+    );
+    // Still GUIDED, so the driver may command again: the next setpoint
+    // ends the hold.
+    r.fly(2.0, cmd());
+    assert!(!r.d.offboard_lost() && !r.v.holding);
+    r.d.deactivate().unwrap();
+    r.settle_vehicle();
+    let c = &r.v.commands.last().unwrap().1;
+    assert_eq!((c.command, c.param2), (MavCmd::MAV_CMD_DO_SET_MODE, 9.0));
+    assert_eq!(r.v.custom_mode, ARDUCOPTER_MODE_LAND);
 }
 
 #[test]
 fn silent_vehicle_is_a_named_timeout_and_garbage_is_counted() {
-    let v = FakeVehicle::new();
-    let mut d = link(&v, 0.5);
+    let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut c = MavlinkConfig::px4("127.0.0.1:0".parse().unwrap(), peer.local_addr().unwrap());
+    c.silence = 0.5;
+    let mut d = Mavlink::new(c);
     d.configure().unwrap();
     let me = d.local_addr().unwrap();
     for _ in 0..3 {
-        v.socket.send_to(&[0xfd; 40], me).unwrap();
+        peer.send_to(&[0xfd; 40], me).unwrap();
     }
     let deadline = Instant::now() + Duration::from_secs(5);
     let mut t = 0.0;

@@ -11,12 +11,11 @@
 //! a position jump, silence, a robot that never answers.
 
 use std::f64::consts::PI;
-use std::fs::File;
-use std::io::{Read, Write};
-use std::mem::ManuallyDrop;
-use std::os::fd::{AsRawFd, FromRawFd};
+use std::io::Write;
 
 use serialport::{SerialPort, TTYPort};
+
+use crate::testutil::read_pty;
 
 use super::codec::{
     Command, FLAG_MOTORS_ENABLED, Framer, RobotId, SIP_MOVING, Sip, SipIo, SonarReading, command,
@@ -172,14 +171,8 @@ impl FakeRobot {
     /// Take in and act on what the driver sent, at time `now`.
     pub fn receive(&mut self, now: f64) {
         let mut buf = [0u8; 512];
-        // `TTYPort::read` polls first and reports the driver's hang-up
-        // before the bytes still queued (its last packets on finalize):
-        // read(2) the descriptor directly. `port` keeps owning it.
-        // SAFETY: the descriptor is open for as long as `self.port` lives,
-        // and `ManuallyDrop` never closes it.
-        let mut fd = ManuallyDrop::new(unsafe { File::from_raw_fd(self.port.as_raw_fd()) });
-        while self.port.bytes_to_read().unwrap_or(0) > 0 {
-            let n = fd.read(&mut buf).unwrap_or(0);
+        loop {
+            let n = read_pty(&self.port, &mut buf);
             if n == 0 {
                 break;
             }

@@ -36,6 +36,14 @@ pub struct UavLimits {
 }
 
 /// A UAV: write thrust and body rates, read status.
+///
+/// On silence a driver never keeps doing the last thing it was told: it
+/// sends commands only from `write` (no thread repeats them), so a caller
+/// that stops writing leaves the vehicle to its own failsafe; `deactivate`
+/// (and `finalize`, and dropping an active driver) hands a flying vehicle
+/// to its failsafe, pilot or land mode, each driver documents which and
+/// `drivers/README.md` lists them. Only [`Uav::emergency_stop`] cuts the
+/// motors.
 pub trait Uav: Lifecycle {
     /// The command limits.
     fn limits(&self) -> UavLimits;
