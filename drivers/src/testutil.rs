@@ -1,5 +1,6 @@
 //! Test helpers: a fixed-seed byte generator for the parser property tests,
-//! and the read of a fake device's end of a pseudo-terminal.
+//! the read of a fake device's end of a pseudo-terminal, a bounded wait,
+//! and the lockstep cycle of a UAV driver and its fake vehicle.
 
 /// SplitMix64: a tiny fixed-seed generator (tests only).
 pub(crate) struct SplitMix(pub u64);
@@ -53,4 +54,60 @@ pub(crate) fn read_pty(port: &serialport::TTYPort, buf: &mut [u8]) -> usize {
     // `ManuallyDrop` never closes it.
     let mut fd = ManuallyDrop::new(unsafe { std::fs::File::from_raw_fd(port.as_raw_fd()) });
     fd.read(buf).unwrap_or(0)
+}
+
+/// Wait (bounded: 5 s, looking every 1 ms) until `done`; panics saying
+/// what did not happen otherwise. A bound on a failure, never a
+/// measurement: no check depends on how long this took.
+#[cfg(any(feature = "asctec", feature = "mavlink", feature = "pioneer"))]
+pub(crate) fn wait(what: &str, mut done: impl FnMut() -> bool) {
+    for _ in 0..5000 {
+        if done() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    panic!("{what} within 5 s");
+}
+
+/// The cycle of the UAV drivers' lockstep tests, s (a 100 Hz flight loop).
+#[cfg(any(feature = "asctec", feature = "mavlink"))]
+pub(crate) const UAV_DT: f64 = 0.01;
+
+/// What one lockstep cycle returns: the read, and the write if one was made.
+#[cfg(any(feature = "asctec", feature = "mavlink"))]
+pub(crate) type UavStep<E> = (Result<crate::UavStatus, E>, Option<Result<(), E>>);
+
+/// A UAV driver and its fake vehicle stepped in lockstep on the test's
+/// time: each [`cycle`](Self::cycle) runs the vehicle to the cycle's time,
+/// reads, optionally writes, and lets the vehicle take in what was sent.
+#[cfg(any(feature = "asctec", feature = "mavlink"))]
+pub(crate) trait UavLockstep: Sized {
+    /// The driver's error.
+    type Error: core::fmt::Debug;
+
+    /// One cycle of [`UAV_DT`] with an optional command.
+    fn cycle(&mut self, command: Option<crate::UavCommand>) -> UavStep<Self::Error>;
+
+    /// Cycles (at most `max`) until `done`; whether it happened.
+    fn until(
+        &mut self,
+        max: usize,
+        command: Option<crate::UavCommand>,
+        mut done: impl FnMut(&Self) -> bool,
+    ) -> bool {
+        (0..max).any(|_| {
+            let _ = self.cycle(command);
+            done(self)
+        })
+    }
+
+    /// Cycle for `seconds` with `command`, every read and write accepted.
+    fn fly(&mut self, seconds: f64, command: crate::UavCommand) {
+        for _ in 0..(seconds / UAV_DT).round() as usize {
+            let (s, w) = self.cycle(Some(command));
+            s.unwrap();
+            w.expect("written").unwrap();
+        }
+    }
 }

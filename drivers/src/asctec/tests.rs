@@ -1,6 +1,7 @@
 use super::fake::FakeVehicle;
 use super::*;
 use crate::testutil::SplitMix;
+use crate::testutil::{UAV_DT, UavLockstep, UavStep, wait};
 use nalgebra::Vector3;
 use serialport::TTYPort;
 
@@ -99,7 +100,7 @@ fn framer_never_panics_on_random_bytes() {
     }
 }
 
-const DT: f64 = 0.01;
+const DT: f64 = UAV_DT;
 
 /// The driver against [`FakeVehicle`] on a pseudo-terminal pair, in
 /// lockstep: each cycle the vehicle runs to the cycle's time, every byte
@@ -123,17 +124,6 @@ fn rig() -> Rig {
     }
 }
 
-/// Wait (bounded) until `done`, sleeping 1 ms between looks.
-fn wait(mut done: impl FnMut() -> bool) {
-    for _ in 0..5000 {
-        if done() {
-            return;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(1));
-    }
-    panic!("bytes did not cross the pseudo-terminal within 5 s");
-}
-
 /// A command: 10 N, (0.3, −0.3, 1.5) rad/s.
 fn cmd() -> UavCommand {
     UavCommand {
@@ -145,52 +135,17 @@ fn cmd() -> UavCommand {
 impl Rig {
     fn settle_driver(&mut self) {
         let (d, v) = (&self.d, &self.v);
-        wait(|| d.bytes_received() + d.pending_input() >= v.bytes_out);
+        wait("the vehicle's bytes did not reach the driver", || {
+            d.bytes_received() + d.pending_input() >= v.bytes_out
+        });
     }
 
     fn settle_vehicle(&mut self) {
         let (d, v) = (&self.d, &self.v);
-        wait(|| v.bytes_in + v.pending_input() >= d.bytes_sent());
+        wait("the driver's bytes did not reach the vehicle", || {
+            v.bytes_in + v.pending_input() >= d.bytes_sent()
+        });
         self.v.receive(self.t);
-    }
-
-    /// One cycle of `DT`: the vehicle, a read, an optional write.
-    fn cycle(
-        &mut self,
-        command: Option<UavCommand>,
-    ) -> (
-        Result<UavStatus, AsctecError>,
-        Option<Result<(), AsctecError>>,
-    ) {
-        self.t += DT;
-        self.v.service(self.t);
-        self.settle_driver();
-        let status = self.d.read(self.t, DT);
-        let write = command.map(|c| self.d.write(self.t, DT, &c));
-        self.settle_vehicle();
-        (status, write)
-    }
-
-    /// Cycles (at most `max`) until `done`; whether it happened.
-    fn until(
-        &mut self,
-        max: usize,
-        command: Option<UavCommand>,
-        mut done: impl FnMut(&Rig) -> bool,
-    ) -> bool {
-        (0..max).any(|_| {
-            let _ = self.cycle(command);
-            done(self)
-        })
-    }
-
-    /// Cycle for `seconds`, every write accepted.
-    fn fly(&mut self, seconds: f64, command: UavCommand) {
-        for _ in 0..(seconds / DT).round() as usize {
-            let (s, w) = self.cycle(Some(command));
-            s.unwrap();
-            w.unwrap().unwrap();
-        }
     }
 
     /// Configure, cycle until a status arrives, activate.
@@ -203,6 +158,22 @@ impl Rig {
     /// Commands the vehicle took in so far.
     fn commands(&self) -> usize {
         self.v.commands.len()
+    }
+}
+
+impl UavLockstep for Rig {
+    type Error = AsctecError;
+
+    /// The vehicle runs to the cycle's time, the driver reads what it sent
+    /// (polling again), writes, the vehicle takes that in.
+    fn cycle(&mut self, command: Option<UavCommand>) -> UavStep<AsctecError> {
+        self.t += DT;
+        self.v.service(self.t);
+        self.settle_driver();
+        let status = self.d.read(self.t, DT);
+        let write = command.map(|c| self.d.write(self.t, DT, &c));
+        self.settle_vehicle();
+        (status, write)
     }
 }
 
@@ -405,7 +376,7 @@ fn deactivate_finalize_and_drop_hand_every_axis_back_at_once_and_send_nothing_mo
     r.fly(0.1, cmd());
     r.d.finalize().unwrap();
     r.v.receive(r.t);
-    wait(|| {
+    wait("the release on finalize", || {
         r.v.receive(r.t);
         r.v.commands.last().unwrap().1 == CtrlInput::default()
     });
@@ -416,7 +387,7 @@ fn deactivate_finalize_and_drop_hand_every_axis_back_at_once_and_send_nothing_mo
     r.fly(0.1, cmd());
     let Rig { mut v, d, t } = r;
     drop(d);
-    wait(|| {
+    wait("the release on drop", || {
         v.receive(t);
         v.commands.len() == 11
     });

@@ -1,6 +1,7 @@
 use super::fake::FakeVehicle;
 use super::*;
 use crate::testutil::SplitMix;
+use crate::testutil::{UAV_DT, UavLockstep, UavStep, wait};
 use mavlink::dialects::common::{MavSysStatusSensor, SYS_STATUS_DATA};
 use nalgebra::Vector3;
 use std::time::{Duration, Instant};
@@ -100,7 +101,7 @@ fn parser_never_panics_on_random_bytes() {
     }
 }
 
-const DT: f64 = 0.01;
+const DT: f64 = UAV_DT;
 
 /// The driver against [`FakeVehicle`] on 127.0.0.1, in lockstep: each
 /// cycle the vehicle runs to the cycle's time, the driver reads until it
@@ -136,61 +137,23 @@ fn cmd() -> UavCommand {
     }
 }
 
-type Step = (
-    Result<UavStatus, MavlinkError>,
-    Option<Result<(), MavlinkError>>,
-);
-
 impl Rig {
     /// Read at `t` until the driver has every datagram the vehicle sent.
     fn read(&mut self) -> Result<UavStatus, MavlinkError> {
         let mut r = self.d.read(self.t, DT);
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while self.d.datagrams_received() < self.v.datagrams_out {
-            assert!(
-                Instant::now() < deadline,
-                "the vehicle's datagrams did not arrive within 5 s"
-            );
-            std::thread::sleep(Duration::from_millis(1));
-            r = self.d.read(self.t, DT);
-        }
+        let (d, v, t) = (&mut self.d, &self.v, self.t);
+        wait("the vehicle's datagrams did not reach the driver", || {
+            if d.datagrams_received() >= v.datagrams_out {
+                return true;
+            }
+            r = d.read(t, DT);
+            false
+        });
         r
     }
 
     fn settle_vehicle(&mut self) {
         self.v.receive(self.t, self.d.datagrams_sent());
-    }
-
-    /// One cycle of `DT`: the vehicle, a read, an optional write.
-    fn cycle(&mut self, command: Option<UavCommand>) -> Step {
-        self.t += DT;
-        self.v.service(self.t);
-        let status = self.read();
-        let write = command.map(|c| self.d.write(self.t, DT, &c));
-        self.settle_vehicle();
-        (status, write)
-    }
-
-    /// Cycles (at most `max`) until `done`; whether it happened.
-    fn until(
-        &mut self,
-        max: usize,
-        command: Option<UavCommand>,
-        mut done: impl FnMut(&Rig) -> bool,
-    ) -> bool {
-        (0..max).any(|_| {
-            let _ = self.cycle(command);
-            done(self)
-        })
-    }
-
-    /// Cycle for `seconds`, every write accepted.
-    fn fly(&mut self, seconds: f64, command: UavCommand) {
-        for _ in 0..(seconds / DT).round() as usize {
-            let (s, w) = self.cycle(Some(command));
-            s.unwrap();
-            w.unwrap().unwrap();
-        }
     }
 
     /// Configure, cycle until the vehicle's heartbeat arrives (it learns
@@ -215,6 +178,21 @@ impl Rig {
             .iter()
             .filter(|(_, c)| c.command == MavCmd::MAV_CMD_DO_SET_MODE)
             .count()
+    }
+}
+
+impl UavLockstep for Rig {
+    type Error = MavlinkError;
+
+    /// The vehicle runs to the cycle's time (sending what is due), the
+    /// driver reads it all, writes, the vehicle takes that in.
+    fn cycle(&mut self, command: Option<UavCommand>) -> UavStep<MavlinkError> {
+        self.t += DT;
+        self.v.service(self.t);
+        let status = self.read();
+        let write = command.map(|c| self.d.write(self.t, DT, &c));
+        self.settle_vehicle();
+        (status, write)
     }
 }
 

@@ -7,6 +7,7 @@
 use super::*;
 use crate::pioneer::codec::{Command, FrameError, SonarReading, command};
 use crate::pioneer::fake::{FakeRobot, FakeState};
+use crate::testutil::wait;
 use serialport::TTYPort;
 
 const DT: f64 = 0.01;
@@ -40,26 +41,19 @@ fn rig() -> Rig {
     rig_with(PioneerConfig::default(), FakeRobot::new)
 }
 
-/// Wait (bounded) until `done`, sleeping 1 ms between looks.
-fn wait(mut done: impl FnMut() -> bool) {
-    for _ in 0..5000 {
-        if done() {
-            return;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(1));
-    }
-    panic!("bytes did not cross the pseudo-terminal within 5 s");
-}
-
 impl Rig {
     fn settle_driver(&mut self) {
         let (d, r) = (&self.d, &self.robot);
-        wait(|| d.counters().bytes_in + d.pending_input() >= r.bytes_out);
+        wait("bytes did not cross the pseudo-terminal", || {
+            d.counters().bytes_in + d.pending_input() >= r.bytes_out
+        });
     }
 
     fn settle_robot(&mut self) {
         let (d, r) = (&self.d, &self.robot);
-        wait(|| r.bytes_in + r.pending_input() >= d.counters().bytes_out);
+        wait("bytes did not cross the pseudo-terminal", || {
+            r.bytes_in + r.pending_input() >= d.counters().bytes_out
+        });
         self.robot.receive(self.t);
     }
 
