@@ -15,7 +15,8 @@
 //!   0x02 and 16 bytes: battery voltages 1 and 2 (i16, mV), status (i16),
 //!   cpu load (i16, cycles/s), compass enabled, checksum error, flying,
 //!   motors on (i8 each), flight mode (i16; 0x80 emergency, 0x20 serial
-//!   commands enabled by the RC switch), up time (i16).
+//!   commands enabled by the RC switch, 0x40 serial commands active),
+//!   up time (i16).
 //! - Commands: `>*>di` and `CTRL_INPUT`: pitch, roll, yaw, thrust, ctrl,
 //!   chksum (i16 LE each); pitch/roll/yaw in ±2047, thrust in 0..4095,
 //!   ctrl a bit mask of the axes the serial link controls (0x01 pitch,
@@ -27,6 +28,45 @@
 //! as attitude commands and yaw as a rate, so a lab must set the scaling
 //! for its firmware), the exact meaning of `status`, and the motor
 //! start/stop stick sequence (not sent: the e-stop commands zero thrust).
+//!
+//! # Silence
+//!
+//! What the driver sends, and when: `read` polls `LL_STATUS` (`>*>p`) at
+//! most every `poll_period`; `write` sends one `CTRL_INPUT` per call and
+//! only while active; nothing else sends anything (no thread, no timer).
+//! A caller that stops calling `write` therefore stops the commands on the
+//! wire at once; the last command is never repeated for it.
+//!
+//! What the vehicle does then, from the public sources (the stock
+//! firmware that answers `>*>di` is closed; its own serial timeout could
+//! not be read):
+//! - the HL SDKs that replace it drop serial control when commands stop:
+//!   AscTec's own SDK 3 after 200 cycles of its 1 kHz loop (0.2 s,
+//!   `asctec-research/asctec_autopilot_sdk` `src/ext_com.c`
+//!   `ExtComSpinOnce`, then `SDK_CMD_MODE_OFF`), the ETH framework after
+//!   three 100 ms windows without a command (`ethz-asl/asctec_mav_framework`
+//!   `asctec_hl_firmware/sdk.c`, `CMD_MAX_PERIOD`). The axes then follow
+//!   the R/C transmitter again (a `ctrl` bit cleared gives that axis back
+//!   to the sticks: CCNY `asctec_autopilot` `telemetry.h`), and the flight
+//!   mode's 0x40 bit ("active when control commands are sent to the LL",
+//!   SDK 3 `src/sdkio.c`) clears;
+//! - the LL's emergency mode (0x80) is the procedure for a lost R/C link
+//!   (SDK 3 `src/sdkio.h`: direct landing 0x01, wait and land 0x02, come
+//!   home 0x04, come home high 0x08, set with `SDKSetEmergencyMode`). With
+//!   no transmitter the vehicle is in it.
+//!
+//! So a vehicle flown through this driver needs a safety pilot's
+//! transmitter on, its serial switch on (0x20), and its emergency mode set
+//! to *direct landing* for the case where the transmitter is lost too.
+//!
+//! The driver's side: once it has seen 0x40 set while active, a status
+//! with 0x40 cleared or 0x80 set means the vehicle took control back;
+//! the driver latches that ([`AsctecError::ControlLost`], [`Asctec::control_lost`])
+//! and refuses every `write` (nothing sent) until `deactivate` and a
+//! deliberate `activate`. `deactivate`, `finalize` and dropping an active
+//! driver send one `CTRL_INPUT` with `ctrl = 0` (every axis back to the
+//! sticks at once instead of after the vehicle's timeout) and nothing
+//! more; only the e-stop sends zero thrust under serial control.
 
 use core::fmt;
 
@@ -56,6 +96,9 @@ pub const LL_STATUS_SIZE: usize = 16;
 pub const FLIGHTMODE_EMERGENCY: i16 = 0x80;
 /// Flight-mode bit: serial commands enabled (RC switch).
 pub const FLIGHTMODE_SERIAL: i16 = 0x20;
+/// Flight-mode bit: serial commands active (commands are arriving and
+/// control the axes of their `ctrl` mask).
+pub const FLIGHTMODE_SERIAL_ACTIVE: i16 = 0x40;
 /// `ctrl` bits: pitch, roll, yaw, thrust through the serial link.
 pub const CTRL_ATTITUDE_THRUST: i16 = 0x0F;
 
@@ -403,6 +446,10 @@ pub enum AsctecError {
     Invalid(Invalid),
     /// The vehicle is in emergency mode or has serial commands disabled.
     Refused,
+    /// The vehicle took control back while active (serial-active bit
+    /// cleared after it had been set, or emergency mode): commands are
+    /// refused until `deactivate` and `activate`.
+    ControlLost,
     /// Commanded while not active (or after an e-stop).
     NotActive(State),
     /// A lifecycle transition not allowed from the current state.
@@ -423,6 +470,9 @@ impl fmt::Display for AsctecError {
             Self::Refused => f.write_str(
                 "vehicle in emergency mode or serial commands disabled by the RC switch",
             ),
+            Self::ControlLost => f.write_str(
+                "the vehicle took serial control back (its command timeout, the RC switch or emergency mode); deactivate and activate to command again",
+            ),
             Self::NotActive(s) => write!(f, "not allowed in state {s:?}"),
             Self::Transition(e) => write!(f, "{e}"),
         }
@@ -440,7 +490,7 @@ impl Error for AsctecError {
             Self::Malformed(_) => ErrorKind::Malformed,
             Self::Invalid(e) => e.kind(),
             Self::Refused => ErrorKind::Other,
-            Self::NotActive(_) | Self::Transition(_) => ErrorKind::NotActive,
+            Self::NotActive(_) | Self::ControlLost | Self::Transition(_) => ErrorKind::NotActive,
         }
     }
 }
@@ -464,6 +514,12 @@ pub struct Asctec {
     last_good: Option<f64>,
     clock: Monotonic,
     broken: u64,
+    /// Serial-active seen set since the last `activate`.
+    serial_seen: bool,
+    /// The vehicle took control back since the last `activate`.
+    lost: bool,
+    bytes_out: u64,
+    bytes_in: u64,
 }
 
 impl fmt::Debug for Asctec {
@@ -525,6 +581,10 @@ impl Asctec {
             last_good: None,
             clock: Monotonic::new(),
             broken: 0,
+            serial_seen: false,
+            lost: false,
+            bytes_out: 0,
+            bytes_in: 0,
         }
     }
 
@@ -545,6 +605,31 @@ impl Asctec {
         self.broken
     }
 
+    /// Whether the vehicle took control back since the last `activate`
+    /// (see the module documentation); `write` is refused while it is.
+    pub fn control_lost(&self) -> bool {
+        self.lost
+    }
+
+    /// Bytes written to the port so far.
+    pub fn bytes_sent(&self) -> u64 {
+        self.bytes_out
+    }
+
+    /// Bytes read from the port so far.
+    pub fn bytes_received(&self) -> u64 {
+        self.bytes_in
+    }
+
+    /// Bytes waiting on the port, not read yet (tests' lockstep).
+    #[cfg(test)]
+    pub(crate) fn pending_input(&self) -> u64 {
+        self.port
+            .as_ref()
+            .and_then(|p| p.bytes_to_read().ok())
+            .map_or(0, u64::from)
+    }
+
     fn port(&mut self) -> Result<&mut dyn SerialPort, AsctecError> {
         match self.port.as_mut() {
             Some(p) => Ok(p.as_mut()),
@@ -552,9 +637,33 @@ impl Asctec {
         }
     }
 
+    fn send(&mut self, bytes: &[u8]) -> Result<(), AsctecError> {
+        serial::send(self.port()?, bytes).map_err(AsctecError::Link)?;
+        self.bytes_out += bytes.len() as u64;
+        Ok(())
+    }
+
     fn send_ctrl(&mut self, c: &CtrlInput) -> Result<(), AsctecError> {
-        let bytes = c.encode();
-        serial::send(self.port()?, &bytes).map_err(AsctecError::Link)
+        self.send(&c.encode())
+    }
+
+    /// Every axis back to the R/C sticks (`ctrl = 0`, neutral values).
+    fn release(&mut self) -> Result<(), AsctecError> {
+        self.send_ctrl(&CtrlInput::default())
+    }
+
+    /// While active, whether this status shows the vehicle took control
+    /// back (latched until the next `activate`).
+    fn watch_control(&mut self, s: &LlStatus) {
+        if !self.life.is_active() {
+            return;
+        }
+        let active = s.flight_mode & FLIGHTMODE_SERIAL_ACTIVE != 0;
+        let emergency = s.flight_mode & FLIGHTMODE_EMERGENCY != 0;
+        if emergency || (self.serial_seen && !active) {
+            self.lost = true;
+        }
+        self.serial_seen |= active;
     }
 
     fn zero_thrust(&mut self) -> Result<(), AsctecError> {
@@ -601,24 +710,40 @@ impl Lifecycle for Asctec {
         if s.flight_mode & FLIGHTMODE_EMERGENCY != 0 || s.flight_mode & FLIGHTMODE_SERIAL == 0 {
             return Err(AsctecError::Refused);
         }
+        self.serial_seen = false;
+        self.lost = false;
         Ok(self.life.go(State::Active)?)
     }
 
-    /// Sends zero thrust, then becomes inactive.
+    /// Sends one `CTRL_INPUT` with `ctrl = 0` (every axis back to the
+    /// safety pilot's sticks, or the vehicle's emergency mode without a
+    /// transmitter), then becomes inactive; nothing more is sent but the
+    /// polls of `read`. Never zero thrust: that would drop a flying vehicle.
     fn deactivate(&mut self) -> Result<(), AsctecError> {
         self.life.go(State::Inactive)?;
-        self.zero_thrust()
+        self.release()
     }
 
-    /// Sends zero thrust if it was active, then closes the port.
+    /// Releases every axis as `deactivate` does if it was active, then
+    /// closes the port.
     fn finalize(&mut self) -> Result<(), AsctecError> {
         let was_active = self.life.is_active();
         self.life.go(State::Finalized)?;
         if was_active {
-            let _ = self.zero_thrust();
+            let _ = self.release();
         }
         self.port = None;
         Ok(())
+    }
+}
+
+impl Drop for Asctec {
+    /// An active driver dropped (a caller that panicked or forgot to
+    /// deactivate) releases every axis as `deactivate` does, best effort.
+    fn drop(&mut self) {
+        if self.life.is_active() && self.port.is_some() {
+            let _ = self.release();
+        }
     }
 }
 
@@ -642,7 +767,7 @@ impl Uav for Asctec {
         if self.last_poll.is_none_or(|p| time - p >= self.poll_period) {
             let mut req = *b">*>p\0\0";
             req[4..6].copy_from_slice(&POLL_LL_STATUS.to_le_bytes());
-            serial::send(self.port()?, &req).map_err(AsctecError::Link)?;
+            self.send(&req)?;
             self.last_poll = Some(time);
         }
         let mut fresh = false;
@@ -650,6 +775,7 @@ impl Uav for Asctec {
         let mut buf = [0u8; 256];
         loop {
             let n = serial::drain(self.port()?, &mut buf).map_err(AsctecError::Link)?;
+            self.bytes_in += n as u64;
             let mut rest = &buf[..n];
             loop {
                 let took = self.framer.feed(rest);
@@ -667,6 +793,7 @@ impl Uav for Asctec {
                                     )
                                     .is_ok()
                                     {
+                                        self.watch_control(&s);
                                         self.status = Some(s);
                                         self.status_t = time;
                                         fresh = true;
@@ -714,10 +841,15 @@ impl Uav for Asctec {
         })
     }
 
-    /// Sends one `>*>di` `CTRL_INPUT` with the scaled command.
+    /// Sends one `>*>di` `CTRL_INPUT` with the scaled command; refused
+    /// (nothing sent) unless active, or once the vehicle took control
+    /// back ([`AsctecError::ControlLost`]).
     fn write(&mut self, time: f64, period: f64, command: &UavCommand) -> Result<(), AsctecError> {
         if !self.life.is_active() {
             return Err(AsctecError::NotActive(self.life.state()));
+        }
+        if self.lost {
+            return Err(AsctecError::ControlLost);
         }
         validate::cycle(time, period)?;
         validate::in_range(command.thrust, 0.0, self.scaling.thrust_full_scale)?;
@@ -740,306 +872,6 @@ impl Uav for Asctec {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::testutil::SplitMix;
-    use nalgebra::Vector3;
-    use serialport::TTYPort;
-    use std::io::{Read, Write};
-
-    fn status(mv: i16, mode: i16) -> LlStatus {
-        LlStatus {
-            battery_voltage_1: mv,
-            battery_voltage_2: mv,
-            cpu_load: 1000,
-            motors_on: 1,
-            flying: 1,
-            flight_mode: mode,
-            ..LlStatus::default()
-        }
-    }
-
-    #[test]
-    fn crc_and_ctrl_input_checksum() {
-        // The update is CRC-16/MCRF4XX's (reflected 0x8408): its check
-        // value for "123456789" from 0xFFFF is 0x6F91. AscTec starts at 0xFF.
-        let full = b"123456789".iter().fold(0xffff, |c, &b| crc_update(c, b));
-        assert_eq!(full, 0x6F91);
-        let c = CtrlInput {
-            pitch: 0,
-            roll: 0,
-            yaw: -2048,
-            thrust: 0,
-            ctrl: 0xF,
-        };
-        assert_eq!(
-            c.checksum(),
-            (-2048i16).wrapping_add(0xF).wrapping_add(0xAAAAu16 as i16)
-        );
-        let wire = c.encode();
-        assert_eq!(&wire[..5], b">*>di");
-        let body: [u8; 12] = wire[5..].try_into().unwrap();
-        assert_eq!(CtrlInput::decode(&body), Some(c));
-        let mut bad = body;
-        bad[0] ^= 1;
-        assert_eq!(CtrlInput::decode(&bad), None);
-    }
-
-    #[test]
-    fn framer_finds_frames_in_corrupted_streams() {
-        let s = status(11_000, FLIGHTMODE_SERIAL);
-        let good = encode_frame(PD_LL_STATUS, &s.encode()).unwrap();
-        let mut bad_crc = good.clone();
-        bad_crc[7] ^= 0x40;
-        let mut stream = b"\x00>*".to_vec();
-        stream.extend_from_slice(&bad_crc);
-        stream.extend_from_slice(&good[..5]); // truncated start…
-        stream.extend_from_slice(&good); // …then a whole frame
-        stream.extend_from_slice(b">*>\xff\xff");
-        stream.extend_from_slice(&good);
-        let mut f = Framer::new();
-        let mut ok = 0;
-        let mut errs = 0;
-        let mut rest = &stream[..];
-        while !rest.is_empty() {
-            let n = f.feed(rest);
-            rest = &rest[n..];
-            while let Some(r) = f.next_frame() {
-                match r {
-                    Ok(fr) => {
-                        assert_eq!(LlStatus::decode(fr.payload()), Some(s));
-                        ok += 1;
-                    }
-                    Err(_) => errs += 1,
-                }
-            }
-        }
-        assert_eq!(ok, 2);
-        assert!(errs >= 2, "{errs}");
-    }
-
-    #[test]
-    fn framer_never_panics_on_random_bytes() {
-        let mut rng = SplitMix(0x4153_4354);
-        let good = encode_frame(PD_LL_STATUS, &status(11_000, 0).encode()).unwrap();
-        let mut f = Framer::new();
-        for _ in 0..3000 {
-            let len = rng.below(300) as usize;
-            let mut bytes = rng.bytes(len, b">*<#\x02\x10\x00");
-            if rng.below(3) == 0 {
-                bytes.extend_from_slice(&good);
-            }
-            let mut rest = &bytes[..];
-            while !rest.is_empty() {
-                let n = f.feed(rest);
-                rest = &rest[n..];
-                while let Some(r) = f.next_frame() {
-                    if let Ok(fr) = r {
-                        assert!(fr.payload().len() <= MAX_PAYLOAD);
-                    }
-                }
-            }
-        }
-    }
-
-    /// A fake vehicle on the master side of a pty: answers LL_STATUS
-    /// polls, checks and records `>*>di` commands.
-    struct FakeVehicle {
-        port: TTYPort,
-        rx: Vec<u8>,
-        status: LlStatus,
-        commands: Vec<CtrlInput>,
-        bad_commands: usize,
-        polls: usize,
-        corrupt_next: bool,
-    }
-
-    impl FakeVehicle {
-        fn service(&mut self) {
-            let mut buf = [0u8; 256];
-            while self.port.bytes_to_read().unwrap_or(0) > 0 {
-                let n = self.port.read(&mut buf).unwrap_or(0);
-                self.rx.extend_from_slice(&buf[..n]);
-            }
-            loop {
-                if self.rx.starts_with(b">*>p") && self.rx.len() >= 6 {
-                    self.polls += 1;
-                    self.rx.drain(..6);
-                    let mut f = encode_frame(PD_LL_STATUS, &self.status.encode()).unwrap();
-                    if self.corrupt_next {
-                        self.corrupt_next = false;
-                        let mut bad = f.clone();
-                        bad[8] ^= 0xff;
-                        bad.extend_from_slice(&f);
-                        f = bad;
-                    }
-                    self.port.write_all(&f).unwrap();
-                } else if self.rx.starts_with(b">*>di") && self.rx.len() >= CtrlInput::WIRE {
-                    let body: [u8; 12] = self.rx[5..17].try_into().unwrap();
-                    match CtrlInput::decode(&body) {
-                        Some(c) => self.commands.push(c),
-                        None => self.bad_commands += 1,
-                    }
-                    self.rx.drain(..CtrlInput::WIRE);
-                } else if !self.rx.is_empty()
-                    && !b">*>di".starts_with(&self.rx[..self.rx.len().min(5)])
-                    && !self.rx.starts_with(b">*>p")
-                {
-                    self.rx.remove(0);
-                } else {
-                    break;
-                }
-            }
-        }
-    }
-
-    fn setup() -> (FakeVehicle, Asctec) {
-        let (master, slave) = TTYPort::pair().expect("pseudo-terminal pair");
-        let v = FakeVehicle {
-            port: master,
-            rx: Vec::new(),
-            status: status(11_100, FLIGHTMODE_SERIAL),
-            commands: Vec::new(),
-            bad_commands: 0,
-            polls: 0,
-            corrupt_next: false,
-        };
-        (
-            v,
-            Asctec::from_port(Box::new(slave), Scaling::default(), 0.01, 0.5),
-        )
-    }
-
-    /// Run cycles (bounded) until `done`.
-    fn cycles(
-        v: &mut FakeVehicle,
-        d: &mut Asctec,
-        t: &mut f64,
-        done: impl Fn(&FakeVehicle, &Asctec) -> bool,
-    ) -> bool {
-        for _ in 0..300 {
-            *t += 0.01;
-            let _ = d.read(*t, 0.01);
-            v.service();
-            if done(v, d) {
-                return true;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
-        false
-    }
-
-    #[test]
-    fn fake_vehicle_on_a_pty_polls_commands_and_stops() {
-        let (mut v, mut d) = setup();
-        let cmd = UavCommand {
-            thrust: 10.0,
-            rates: Vector3::new(0.3, -0.3, 1.5),
-        };
-        assert_eq!(
-            d.write(0.0, 0.02, &cmd).unwrap_err().kind(),
-            ErrorKind::NotActive
-        );
-        d.configure().unwrap();
-        assert_eq!(
-            d.activate().unwrap_err(),
-            AsctecError::Silent,
-            "no status yet"
-        );
-        let mut t = 0.0;
-        v.corrupt_next = true;
-        assert!(cycles(&mut v, &mut d, &mut t, |_, d| d
-            .ll_status()
-            .is_some()));
-        assert!(d.broken_frames() >= 1, "the corrupted answer was counted");
-        let s = d.read(t + 0.001, 0.01).unwrap();
-        assert!(s.armed && s.flying && (s.battery_voltage - 11.1).abs() < 1e-9);
-        d.activate().unwrap();
-
-        // Refused commands send nothing.
-        for bad in [
-            UavCommand {
-                thrust: f64::NAN,
-                ..cmd
-            },
-            UavCommand {
-                thrust: 25.0,
-                ..cmd
-            },
-            UavCommand {
-                rates: Vector3::new(0.0, 0.0, 9.0),
-                ..cmd
-            },
-        ] {
-            assert!(d.write(t, 0.02, &bad).is_err());
-        }
-        d.write(t, 0.02, &cmd).unwrap();
-        assert!(cycles(&mut v, &mut d, &mut t, |v, _| !v
-            .commands
-            .is_empty()));
-        assert_eq!(v.bad_commands, 0);
-        assert_eq!(v.commands.len(), 1);
-        let c = v.commands[0];
-        assert_eq!((c.thrust, c.ctrl), (2048, CTRL_ATTITUDE_THRUST));
-        assert_eq!((c.roll, c.pitch, c.yaw), (205, -205, 1024));
-
-        // E-stop: zero thrust on the wire, no more commands accepted.
-        d.emergency_stop().unwrap();
-        assert!(cycles(&mut v, &mut d, &mut t, |v, _| v.commands.len() == 2));
-        assert_eq!(v.commands[1].thrust, 0);
-        assert_eq!(
-            d.write(t, 0.02, &cmd).unwrap_err().kind(),
-            ErrorKind::NotActive
-        );
-        assert!(v.polls >= 2);
-
-        // Emergency mode on the vehicle: activation refused.
-        v.status.flight_mode |= FLIGHTMODE_EMERGENCY;
-        assert!(cycles(&mut v, &mut d, &mut t, |_, d| d
-            .ll_status()
-            .is_some_and(|s| s.flight_mode & FLIGHTMODE_EMERGENCY != 0)));
-        assert_eq!(d.activate().unwrap_err(), AsctecError::Refused);
-
-        // Silence: the vehicle stops answering.
-        let e = loop {
-            t += 0.1;
-            match d.read(t, 0.01) {
-                Err(e) => break e,
-                Ok(_) => assert!(t < 10.0),
-            }
-        };
-        assert_eq!(e.kind(), ErrorKind::Timeout);
-        assert!(e.to_string().starts_with("AscTec Hummingbird"));
-        d.finalize().unwrap();
-    }
-
-    #[test]
-    fn vehicle_hang_up_is_disconnected() {
-        let (v, mut d) = setup();
-        d.configure().unwrap();
-        drop(v);
-        let e = d.read(0.0, 0.01).unwrap_err();
-        assert_eq!(e.kind(), ErrorKind::Disconnected, "{e}");
-        assert!(
-            e.to_string()
-                .contains("AscTec Hummingbird (LL serial): serial device disconnected")
-        );
-        let e = d.emergency_stop().unwrap_err();
-        assert_eq!(
-            e.kind(),
-            ErrorKind::Disconnected,
-            "the e-stop reports it could not send"
-        );
-    }
-
-    #[test]
-    fn absent_vehicle_is_a_named_open_error() {
-        let mut d = Asctec::new("/dev/teleop-no-such-asctec", Scaling::default(), 0.02, 1.0);
-        let e = d.configure().unwrap_err();
-        assert_eq!(e.kind(), ErrorKind::Disconnected);
-        assert!(
-            e.to_string()
-                .contains("AscTec Hummingbird (LL serial): no such serial device")
-        );
-    }
-}
+mod fake;
+#[cfg(test)]
+mod tests;
