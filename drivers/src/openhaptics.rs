@@ -560,6 +560,8 @@ impl HapticDevice for OpenHaptics {
             position,
             velocity,
             buttons: b as u32,
+            // The servo loop's amplifier does not say when it lets go.
+            released_at: None,
         })
     }
 

@@ -3,10 +3,8 @@
 //! 90 % loss, measured on the packets the loops decoded; and the link cut
 //! of `uav_link_loss` with every step of the watchdog checked on the rt
 //! trace (hold, land, no automatic re-engagement, the operator's
-//! re-engage), passivity held throughout. The storage inequality (4.39)
-//! is checked too, except after a master or plant stall of 5 periods or
-//! more on a noisy host, whose held force leaks more than its 1 mJ slack
-//! (said on stderr; the run's own report still fails it).
+//! re-engage), passivity and the storage inequality (4.39) held
+//! throughout (a stall of the host is booked: `energy_stall.rs`).
 
 mod common;
 
@@ -15,9 +13,8 @@ use std::process::Command;
 
 use common::{LINK_CUT_CHECKS, json, passed, teleop};
 
-/// Run and return the log, and whether the storage check is excused by a
-/// host stall (see [`common::stalled_storage`]).
-fn run(dir: &Path, config: &Path, duration: &str) -> (String, bool) {
+/// Run, assert it passed, and return the log.
+fn run(dir: &Path, config: &Path, duration: &str) -> String {
     let out = Command::new(teleop())
         .args(["run", "--duration", duration])
         .arg("--namespace")
@@ -38,24 +35,8 @@ fn run(dir: &Path, config: &Path, duration: &str) -> (String, bool) {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    if out.status.code() == Some(1)
-        && let Some(why) = common::stalled_storage(&dir.join("out"))
-    {
-        // A noisy host: said, and the link figures are still checked.
-        eprintln!("host stall, not a link failure: {why}");
-        return (log, true);
-    }
     assert!(out.status.success(), "{log}");
-    (log, false)
-}
-
-/// `checks` without the storage inequality if a host stall excused it.
-fn unless_stalled<'a>(checks: &[&'a str], stalled: bool) -> Vec<&'a str> {
-    checks
-        .iter()
-        .copied()
-        .filter(|c| !(stalled && *c == "storage_margin_J"))
-        .collect()
+    log
 }
 
 #[test]
@@ -69,7 +50,7 @@ fn the_emulator_gives_the_thesis_long_round_trip_and_loss() {
         format!("[link.master_to_slave]\n{link}\n[link.slave_to_master]\n{link}"),
     )
     .unwrap();
-    let (log, stalled) = run(&dir, &cfg, "10s");
+    let log = run(&dir, &cfg, "10s");
     let loops = json(&dir.join("out/loops.json"));
     let mut round_trip = (0.0, 0.0);
     for (side, sent_by) in [("virtual_point", "master"), ("master", "virtual_point")] {
@@ -97,17 +78,20 @@ fn the_emulator_gives_the_thesis_long_round_trip_and_loss() {
         "{round_trip:?}\n{log}"
     );
     let summary = json(&dir.join("out/summary.json"));
-    let checks = unless_stalled(&["passivity_margin_J", "storage_margin_J"], stalled);
-    passed(&summary, &checks, &log);
+    passed(
+        &summary,
+        &["passivity_margin_J", "storage_margin_J", "pspm_deficit_J"],
+        &log,
+    );
 }
 
 #[test]
 fn a_link_cut_holds_then_lands_and_waits_for_the_operator() {
     let dir = common::scratch("emu", "cut");
     let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/uav_link_loss.toml");
-    let (log, stalled) = run(&dir, &cfg, "24s");
+    let log = run(&dir, &cfg, "24s");
     let summary = json(&dir.join("out/summary.json"));
-    passed(&summary, &unless_stalled(&LINK_CUT_CHECKS, stalled), &log);
+    passed(&summary, &LINK_CUT_CHECKS, &log);
     let loops = json(&dir.join("out/loops.json"));
     let relays = &loops["counts"]["link"]["relays"];
     for dir in ["master_to_slave", "slave_to_master"] {

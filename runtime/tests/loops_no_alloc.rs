@@ -73,7 +73,7 @@ fn every_loop_body_runs_without_allocating() {
         relay.pump(t);
         let before = pool::stats();
         let a = count();
-        plant.tick(t, 1);
+        plant.tick(t);
         let b = count();
         master.tick(t, 1e-3);
         let c = count();
@@ -99,7 +99,7 @@ fn every_loop_body_runs_without_allocating() {
     // A 250-period stall is integrated for at most MAX_CATCH_UP periods in
     // one tick; the rest is dropped and counted.
     let stalled = plant.counts().dropped_steps;
-    plant.tick(t0 + (cycles + 250) as f64 * 1e-3, 250);
+    plant.tick(t0 + (cycles + 250) as f64 * 1e-3);
     assert_eq!(
         plant.counts().dropped_steps - stalled,
         250 - teleop_runtime::loops::plant::MAX_CATCH_UP

@@ -33,6 +33,13 @@ pub struct HapticState {
     pub reserved: u32,
     /// Sequence number of the [`HapticForce`] the plant was applying.
     pub applied_force_seq: u64,
+    /// Since when the amplifier has pushed nothing \[ns\] (it let go of a
+    /// command no newer one renewed within its hold, refused one, or was
+    /// told zero); 0 while it applies a force.
+    pub zero_force_since_ns: u64,
+    /// Where the tip was (encoder position, as `position`) when that
+    /// stretch without force began \[m\].
+    pub zero_force_position: [f64; 3],
 }
 
 /// `haptic/force`: the force command `τ` to the device, written by the

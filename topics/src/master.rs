@@ -22,6 +22,14 @@ pub struct MasterState {
     pub energy: f64,
     /// `½‖q‖²_K₁ + ½‖q − ȳ‖²_K` \[J\].
     pub spring_energy: f64,
+    /// PSPM's net dissipation recorded since its last accepted reception,
+    /// not yet credited to `E` (the damping's work less the sampled
+    /// springs' leak, `Σ v_jᵀBΔq_j − ½Δq_jᵀ(K+K₁)Δq_j`, errata item 8) \[J\]:
+    /// the pending term of the storage (4.39). Zero without PSPM.
+    pub pending_dissipation: f64,
+    /// PSPM's deficit so far: energy no reservoir covered (Algorithm 1
+    /// requires 0) \[J\].
+    pub deficit: f64,
     /// Feedback packets accepted / modulated by PSPM / rejected.
     pub accepted: u64,
     /// Receptions PSPM had to modulate.

@@ -42,8 +42,11 @@ pub struct MasterInputs {
     pub buttons: u32,
     /// How many of the packet slots are used.
     pub n_packets: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// 1 if the reading said the device's amplifier let go of the last
+    /// force (at `released_position`), 0 otherwise.
+    pub released: u32,
+    /// Where the amplifier let go \[m\] (when `released` is 1).
+    pub released_position: [f64; 3],
 }
 
 stamped!(MasterInputs);

@@ -173,6 +173,32 @@ impl HapticMaster {
         }
     }
 
+    /// The device's force went to zero with the tip at `q` and stays zero
+    /// until the next [`step`](Self::step): its amplifier let go of a
+    /// stale force, or the loop commanded its safe state. The period that
+    /// began at the last step is booked with the law's force up to `q` and
+    /// with no force from `q` on (the velocity [`accounting_velocity`]
+    /// gives for an applied force of zero, the law taken at `q` at rest:
+    /// the next step then books `−ΔV` of the springs, the work a device
+    /// that pushes nothing leaves them), so `D_min` counts only the work
+    /// the device really did (errata items 8-9). Without it the books
+    /// would keep the force held and credit or charge `τᵀΔq` that never
+    /// happened. A non-finite `q` breaks the chain instead (nothing is
+    /// credited for the open period).
+    pub fn release(&mut self, q: &Vector3<f64>) {
+        let zero = Vector3::zeros();
+        let law = haptic_law(
+            &self.damping,
+            &self.centring,
+            &self.coupling,
+            q,
+            &zero,
+            &self.set_position(),
+        );
+        let v = accounting_velocity(&zero, &self.damping, &law, &zero);
+        self.pspm.observe(q, &v);
+    }
+
     /// A feedback reception `(seq, y(k))` of (4.35) at device position `q`
     /// (this tick's measurement, before [`step`](Self::step)). `y` is in device
     /// metres (already divided by `η`). No energy is shuffled in
@@ -232,6 +258,18 @@ impl HapticMaster {
     pub fn energy(&self) -> f64 {
         if self.params.use_pspm {
             self.pspm.energy()
+        } else {
+            0.0
+        }
+    }
+
+    /// The net dissipation recorded since the last accepted reception and
+    /// not yet credited to `E(k)` ([`Pspm::pending_dissipation`]): the
+    /// pending term of (4.39) for the sampled loop (errata item 8). Zero
+    /// when `use_pspm` is false (no reservoir is credited).
+    pub fn pending_dissipation(&self) -> f64 {
+        if self.params.use_pspm {
+            self.pspm.pending_dissipation()
         } else {
             0.0
         }
@@ -303,6 +341,49 @@ mod tests {
         let out = m.step(1e-3, &Vector3::new(0.01, 0.0, 0.0), &Vector3::zeros());
         assert!(out.valid);
         assert!((out.force[0] + 0.6).abs() < 1e-12);
+    }
+
+    /// The device pushes the law's force from `q0` to `x` and nothing from
+    /// `x` to `q1`: with `release(x)` the books (springs plus pending
+    /// dissipation) change by exactly minus the work the device did;
+    /// without it they miss the force the books believed held from `x`.
+    #[test]
+    fn release_books_the_zero_force_exactly() {
+        let books = |m: &HapticMaster, q: &Vector3<f64>| m.spring_energy(q) + m.pending_dissipation();
+        let (q0, x, q1) = (
+            Vector3::new(0.01, -0.02, 0.005),
+            Vector3::new(0.013, -0.018, 0.004),
+            Vector3::new(0.02, -0.01, 0.0),
+        );
+        let v0 = Vector3::new(0.3, 0.2, -0.1);
+        for released in [true, false] {
+            let mut m = HapticMaster::new(HapticParams::default(), Vector3::zeros()).unwrap();
+            assert!(m.receive(1, &Vector3::new(0.004, 0.0, 0.0), &q0).is_ok());
+            let tau = m.step(1e-3, &q0, &v0).force;
+            let before = books(&m, &q0);
+            if released {
+                m.release(&x);
+            }
+            m.step(1e-3, &q1, &Vector3::zeros());
+            let work = tau.dot(&(x - q0));
+            let change = books(&m, &q1) - before;
+            if released {
+                assert!((change + work).abs() < 1e-15, "{change} vs {}", -work);
+            } else {
+                let missed = tau.dot(&(q1 - x));
+                assert!((change + work + missed).abs() < 1e-15);
+                assert!(missed.abs() > 1e-4, "the fault must show: {missed}");
+            }
+        }
+        // At the last sample (the loop's own safe state): the held stretch
+        // is empty, the rest is booked as no force.
+        let mut m = HapticMaster::new(HapticParams::default(), Vector3::zeros()).unwrap();
+        m.step(1e-3, &q0, &v0);
+        let before = books(&m, &q0);
+        m.release(&q0);
+        m.release(&q0);
+        m.step(1e-3, &q1, &Vector3::zeros());
+        assert!((books(&m, &q1) - before).abs() < 1e-15);
     }
 
     #[test]

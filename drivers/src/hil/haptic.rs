@@ -83,6 +83,13 @@ pub struct HapticOverTopics {
     clock: Monotonic,
     /// The last accepted sample's reading and header time.
     current: Option<(HapticReading, u64)>,
+    /// The last accepted sample's stretch without force: since when (ns,
+    /// 0: none) and from where.
+    zero_force: (u64, [f64; 3]),
+    /// When this device first published a force (ns; 0: not yet).
+    first_write_ns: u64,
+    /// The stretch a reading already reported (each is reported once).
+    reported_ns: u64,
     /// The newest sample's refusal, until a newer sample arrives.
     refused: Option<HilError>,
     /// Latest caller time seen, ns (stamps the safe command).
@@ -101,6 +108,9 @@ impl HapticOverTopics {
             life: LifecycleState::new(),
             clock: Monotonic::new(),
             current: None,
+            zero_force: (0, [0.0; 3]),
+            first_write_ns: 0,
+            reported_ns: 0,
             refused: None,
             now_ns: 0,
         })
@@ -123,8 +133,11 @@ impl HapticOverTopics {
         };
         self.force
             .publish(self.now_ns, sample)
-            .map(|_| ())
-            .map_err(HilError::Send)
+            .map_err(HilError::Send)?;
+        if self.first_write_ns == 0 {
+            self.first_write_ns = self.now_ns.max(1);
+        }
+        Ok(())
     }
 
     fn safe(&mut self) -> Result<(), HilError> {
@@ -136,6 +149,7 @@ impl HapticOverTopics {
         let position = Vector3::from(s.position);
         let velocity = Vector3::from(s.velocity);
         validate::all_finite(position.iter().chain(velocity.iter()))?;
+        validate::all_finite(s.zero_force_position.iter())?;
         if self.current.is_some_and(|(_, last)| s.header.t_ns < last) {
             return Err(Invalid::NonMonotonic);
         }
@@ -150,7 +164,24 @@ impl HapticOverTopics {
             position,
             velocity,
             buttons: s.buttons,
+            released_at: None,
         })
+    }
+
+    /// Where the plant's amplifier stopped pushing, once per stretch
+    /// without force, if that stretch began after this device's first
+    /// force (an older one belongs to a master before it).
+    fn take_release(&mut self) -> Option<Vector3<f64>> {
+        let (since, at) = self.zero_force;
+        if since == 0
+            || self.first_write_ns == 0
+            || since < self.first_write_ns
+            || since == self.reported_ns
+        {
+            return None;
+        }
+        self.reported_ns = since;
+        Some(Vector3::from(at))
     }
 }
 
@@ -167,7 +198,10 @@ impl HapticDevice for HapticOverTopics {
     }
 
     /// The newest `haptic/state` sample (the same one again if nothing new
-    /// arrived), its `t` the sample's header time. Refused: a non-finite
+    /// arrived), its `t` the sample's header time; `released_at` once per
+    /// stretch in which the plant's amplifier pushed nothing (it let go of
+    /// a stale force, refused one, or was told zero), where it began.
+    /// Refused: a non-finite
     /// sample (`Malformed`), one outside `workspace_margin` × the half
     /// extent or faster than `max_speed`, or older than the last accepted
     /// one (`OutOfRange`); none yet (`Disconnected`); none newer than
@@ -182,6 +216,7 @@ impl HapticDevice for HapticOverTopics {
             match self.accept(&s) {
                 Ok(r) => {
                     self.current = Some((r, s.header.t_ns));
+                    self.zero_force = (s.zero_force_since_ns, s.zero_force_position);
                     self.refused = None;
                 }
                 Err(why) => {
@@ -202,7 +237,10 @@ impl HapticDevice for HapticOverTopics {
         if now.saturating_sub(t) > self.timeout_ns {
             return Err(HilError::Stale(self.state.name()));
         }
-        Ok(reading)
+        Ok(HapticReading {
+            released_at: self.take_release(),
+            ..reading
+        })
     }
 
     /// Publishes `force` on `haptic/force`, stamped with `time`; refused
@@ -286,6 +324,59 @@ mod tests {
         assert_eq!(
             dev.read(T0 + 5.0 * DT, DT).unwrap_err().kind(),
             ErrorKind::NotActive
+        );
+    }
+
+    #[test]
+    fn each_stretch_without_force_is_reported_once() {
+        let (dev_node, plant) = nodes("haptic-release");
+        let mut dev = HapticOverTopics::new(&dev_node, &HilHapticConfig::default()).unwrap();
+        let mut pub_state = plant.publisher(&streams::HAPTIC_STATE).unwrap();
+        dev.configure().unwrap();
+        dev.activate().unwrap();
+        let zero_since = |since: f64, x: f64| HapticState {
+            zero_force_since_ns: t_ns(since),
+            zero_force_position: [x, 0.0, 0.01],
+            ..state(x + 0.001)
+        };
+        // Before this device's first force: a stretch of an earlier master.
+        pub_state.publish(t_ns(T0), zero_since(T0 - DT, 0.01)).unwrap();
+        dev.write(T0 + DT, DT, &Vector3::new(0.5, 0.0, 0.0)).unwrap();
+        assert_eq!(dev.read(T0 + DT, DT).unwrap().released_at, None);
+        pub_state
+            .publish(t_ns(T0 + 2.0 * DT), zero_since(T0 - DT, 0.01))
+            .unwrap();
+        assert_eq!(dev.read(T0 + 2.0 * DT, DT).unwrap().released_at, None);
+        // The force applied, then a stretch without it after the write.
+        pub_state.publish(t_ns(T0 + 3.0 * DT), state(0.015)).unwrap();
+        assert_eq!(dev.read(T0 + 3.0 * DT, DT).unwrap().released_at, None);
+        pub_state
+            .publish(t_ns(T0 + 5.0 * DT), zero_since(T0 + 4.0 * DT, 0.02))
+            .unwrap();
+        let r = dev.read(T0 + 5.0 * DT, DT).unwrap();
+        assert_eq!(r.released_at, Some(Vector3::new(0.02, 0.0, 0.01)));
+        assert_eq!(r.position, Vector3::new(0.021, 0.0, 0.01));
+        // Once: the same sample again, or a newer one of the same stretch.
+        assert_eq!(dev.read(T0 + 5.5 * DT, DT).unwrap().released_at, None);
+        pub_state
+            .publish(t_ns(T0 + 6.0 * DT), zero_since(T0 + 4.0 * DT, 0.02))
+            .unwrap();
+        assert_eq!(dev.read(T0 + 6.0 * DT, DT).unwrap().released_at, None);
+        // A new stretch is news again.
+        pub_state
+            .publish(t_ns(T0 + 8.0 * DT), zero_since(T0 + 7.0 * DT, 0.03))
+            .unwrap();
+        assert_eq!(
+            dev.read(T0 + 8.0 * DT, DT).unwrap().released_at,
+            Some(Vector3::new(0.03, 0.0, 0.01))
+        );
+        // A non-finite position of it is a malformed sample.
+        let mut bad = zero_since(T0 + 7.0 * DT, 0.03);
+        bad.zero_force_position[1] = f64::NAN;
+        pub_state.publish(t_ns(T0 + 9.0 * DT), bad).unwrap();
+        assert_eq!(
+            dev.read(T0 + 9.0 * DT, DT).unwrap_err().kind(),
+            ErrorKind::Malformed
         );
     }
 

@@ -84,6 +84,8 @@ impl HapticDevice for Phantom {
             position: self.plant.encoder_position(),
             velocity: s.qd,
             buttons: self.buttons,
+            // The force is applied in `write`, step by step: never stale.
+            released_at: None,
         })
     }
 

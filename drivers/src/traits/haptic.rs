@@ -15,6 +15,12 @@ pub struct HapticReading {
     pub velocity: Vector3<f64>,
     /// Button bit mask (bit `i` set: button `i` pressed).
     pub buttons: u32,
+    /// The device's amplifier let go of the last force written (it went
+    /// unrenewed past the amplifier's hold): zero force since the tip was
+    /// here \[m\]. The master books the rest of that force's period as
+    /// zero force. `None`: the last force is applied, or the device does
+    /// not say (a real driver: its amplifier's watchdog is not observable).
+    pub released_at: Option<Vector3<f64>>,
 }
 
 /// What the device can do.

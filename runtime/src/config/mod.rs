@@ -6,6 +6,7 @@
 //! A user's file is merged over the documented defaults; every unknown or
 //! invalid key is an error that names its full path.
 
+mod faults;
 mod transport;
 
 use serde::Deserialize;
@@ -14,6 +15,7 @@ use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::{invalid, merge};
 use teleop_sim::scenario::uav::teleop::{self, Config as Scenario};
 
+pub use faults::{FaultsSection, Stall};
 pub use transport::{TransportKind, TransportSection, ZenohSection};
 
 /// The documented real-time defaults.
@@ -21,7 +23,7 @@ pub const RT_DEFAULT: &str = include_str!("rt.toml");
 
 /// The top-level keys the real-time part owns; every other key belongs to
 /// the scenario.
-const RT_KEYS: [&str; 4] = ["rt", "threads", "backends", "transport"];
+const RT_KEYS: [&str; 5] = ["rt", "threads", "backends", "transport", "faults"];
 
 /// A configuration error: the key's path and the reason.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -114,6 +116,8 @@ pub struct RtPart {
     pub backends: Backends,
     /// How the link's packets travel.
     pub transport: TransportSection,
+    /// Fault injection (tests, drills).
+    pub faults: FaultsSection,
 }
 
 /// A whole run's configuration.
@@ -252,6 +256,8 @@ impl RunConfig {
         v("link.master_to_slave", s.link.master_to_slave.validate())?;
         v("link.slave_to_master", s.link.slave_to_master.validate())?;
         self.rt.transport.validate()?;
+        let b = &self.rt.backends;
+        self.rt.faults.validate(&b.haptic, &b.uav)?;
         Ok(())
     }
 }
@@ -304,6 +310,19 @@ mod tests {
             (
                 "[transport]\nrelay_period_us = 0\n",
                 "transport.relay_period_us",
+            ),
+            (
+                "[faults]\nstall = [{ loop = \"servo\", at = 1.0, ms = 20.0 }]\n",
+                "faults.stall[0].loop",
+            ),
+            (
+                "[faults]\nstall = [{ loop = \"master\", at = 1.0, ms = 0.0 }]\n",
+                "faults.stall[0].ms",
+            ),
+            (
+                "[faults]\nstall = [{ loop = \"master\", at = 1.0, ms = 20.0 }]\n\
+                 [backends.haptic]\nkind = \"openhaptics\"\n",
+                "faults.stall[0]",
             ),
         ];
         for (toml, key) in cases {

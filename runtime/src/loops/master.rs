@@ -35,6 +35,9 @@ pub struct MasterCounts {
     pub rejected: u64,
     /// `q(k)` packets sent.
     pub sent: u64,
+    /// Readings saying the device's amplifier had let go of the last
+    /// force (booked as zero force from where it did).
+    pub releases: u64,
 }
 
 /// The publishers of the master loop.
@@ -103,6 +106,10 @@ impl<D: HapticDevice> MasterLoop<D> {
             inputs.position = arr(&r.position);
             inputs.velocity = arr(&r.velocity);
             inputs.buttons = r.buttons;
+            if let Some(x) = r.released_at {
+                inputs.released = 1;
+                inputs.released_position = arr(&x);
+            }
             // Packets are taken only when the law will use them (as
             // before the core existed); more than the slots wait a tick.
             if MasterCore::usable(r) {
@@ -155,6 +162,7 @@ impl<D: HapticDevice> MasterLoop<D> {
             modulated: c.modulated,
             rejected: c.rejected,
             sent: self.sent,
+            releases: c.releases,
         }
     }
 

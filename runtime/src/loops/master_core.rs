@@ -37,6 +37,9 @@ pub struct CoreCounts {
     pub modulated: u64,
     /// Refused by PSPM's gate (stale, duplicate).
     pub rejected: u64,
+    /// Readings saying the device's amplifier had let go of the last
+    /// force (booked as zero force from there).
+    pub releases: u64,
 }
 
 /// What one tick produced.
@@ -59,6 +62,8 @@ pub struct MasterCore {
     timer: SendTimer,
     force_limit: f64,
     tau: Vector3<f64>,
+    /// The law has stepped at least once (its books have begun).
+    stepped: bool,
     counts: CoreCounts,
 }
 
@@ -79,6 +84,7 @@ impl MasterCore {
             timer: SendTimer::from_secs(send_period)?.with_phase(nanos(t0)),
             force_limit,
             tau: Vector3::zeros(),
+            stepped: false,
             counts: CoreCounts::default(),
         })
     }
@@ -92,7 +98,11 @@ impl MasterCore {
     /// One tick at `t` after `dt` seconds: the receptions `packets`
     /// through PSPM, the law, the sends due. A `reading` that is `None`
     /// (read error) or not [`usable`](Self::usable) gives zero force and
-    /// ignores `packets`. Allocation-free.
+    /// ignores `packets`. A stretch in which the device pushed nothing is
+    /// booked as such ([`HapticMaster::release`]) from where the reading
+    /// says it began (`released_at`: the amplifier let go of a stale
+    /// force, or applied this loop's safe zero); a device that does not
+    /// say leaves the books assuming the last force held. Allocation-free.
     pub fn tick(
         &mut self,
         t: f64,
@@ -108,6 +118,13 @@ impl MasterCore {
             Some(r) if Self::usable(r) => {
                 reading_t_ns = nanos(r.t);
                 q = r.position;
+                if let Some(x) = r.released_at
+                    && self.stepped
+                {
+                    self.counts.releases += 1;
+                    self.law.release(&x);
+                }
+                self.stepped = true;
                 self.receive(t, &q, packets);
                 let out = self.law.step(dt, &q, &r.velocity);
                 self.tau = saturate(&out.force, self.force_limit);
@@ -128,7 +145,8 @@ impl MasterCore {
                 };
             }
             _ => {
-                // Safe state: zero force; the set-position holds.
+                // Safe state: zero force; the set-position holds. Where the
+                // device began to push nothing, its next reading says.
                 self.counts.bad_readings += 1;
                 self.tau = Vector3::zeros();
             }
@@ -141,6 +159,8 @@ impl MasterCore {
             ybar: arr(&ybar),
             energy: self.law.energy(),
             spring_energy: self.law.spring_energy(&q),
+            pending_dissipation: self.law.pending_dissipation(),
+            deficit: self.law.pspm().stats().deficit,
             accepted: stats.accepted,
             modulated: self.counts.modulated,
             rejected: self.counts.rejected,

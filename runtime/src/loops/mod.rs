@@ -9,6 +9,7 @@
 //! After construction no tick allocates, locks or logs: bad inputs are
 //! counted and put the loop in its safe state.
 
+pub mod amplifier;
 pub mod flight;
 pub mod flight_core;
 pub mod master;

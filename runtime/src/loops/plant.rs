@@ -17,6 +17,7 @@ use teleop_topics::{
     UavCommandSample, UavTruth, all_finite, streams,
 };
 
+use super::amplifier::Amplifier;
 use super::{arr, nanos, v3};
 
 /// Why the plant could not start.
@@ -50,7 +51,8 @@ impl From<OpenError> for PlantError {
 pub struct PlantCounts {
     /// Force commands refused (non-finite or above the device limit).
     pub bad_forces: u64,
-    /// Ticks with no force command newer than the timeout: the simulated
+    /// Plant periods with no force command within the amplifier's hold
+    /// ([`HOLD_PERIODS`](super::amplifier::HOLD_PERIODS)): the simulated
     /// amplifier output zero force.
     pub stale_force_ticks: u64,
     /// UAV commands refused (non-finite, negative or excessive thrust).
@@ -76,10 +78,6 @@ pub struct PlantCounts {
 /// missed deadlines (100 ms at 1 kHz).
 pub const MAX_CATCH_UP: u64 = 100;
 
-/// A force older than this is not applied (the simulated device's
-/// amplifier goes to zero, as a real Phantom does when its servo stops).
-pub const FORCE_TIMEOUT: f64 = 0.05;
-
 /// The plant loop.
 pub struct PlantLoop {
     phantom: Phantom,
@@ -90,9 +88,10 @@ pub struct PlantLoop {
     mocap: Mocap,
     t0: f64,
     dt: f64,
-    force: Vector3<f64>,
-    force_seq: u64,
-    force_t: f64,
+    /// The time the physics has been integrated to \[s\].
+    world_t: f64,
+    amplifier: Amplifier,
+    silent_amplifier: bool,
     thrust: f64,
     rates: Vector3<f64>,
     estop: bool,
@@ -141,9 +140,9 @@ impl PlantLoop {
             mocap,
             t0,
             dt: cfg.loops.master,
-            force: Vector3::zeros(),
-            force_seq: 0,
-            force_t: f64::NEG_INFINITY,
+            world_t: t0 - cfg.loops.master,
+            amplifier: Amplifier::new(cfg.loops.master),
+            silent_amplifier: false,
             thrust: hover,
             rates: Vector3::zeros(),
             estop: false,
@@ -166,17 +165,14 @@ impl PlantLoop {
         })
     }
 
-    /// One tick at `t` (seconds of `CLOCK_MONOTONIC`) covering `steps`
-    /// plant periods (1, or more after missed deadlines: the physics keeps
-    /// up with the wall clock).
-    pub fn tick(&mut self, t: f64, steps: u64) {
+    /// One tick at `t` (seconds of `CLOCK_MONOTONIC`): the physics from
+    /// where the last tick left it up to `t`, one plant period per step
+    /// (more than one after missed deadlines or a late wake-up), so the
+    /// sample it publishes stamped `t` is the world at `t`.
+    pub fn tick(&mut self, t: f64) {
+        let steps = ((t - self.world_t) / self.dt).round().max(1.0) as u64;
+        self.world_t += steps as f64 * self.dt;
         self.take_commands(t);
-        let tau = if t - self.force_t <= FORCE_TIMEOUT {
-            self.force
-        } else {
-            self.counts.stale_force_ticks += 1;
-            Vector3::zeros()
-        };
         // The vehicle's own failsafe: no valid command for its timeout
         // (the flight loop died or hangs) and it levels and lands instead
         // of flying the last command on.
@@ -192,9 +188,15 @@ impl PlantLoop {
         let n = steps.clamp(1, MAX_CATCH_UP);
         self.counts.dropped_steps += steps.saturating_sub(n);
         for k in 0..n {
-            let tk = rel - (n - 1 - k) as f64 * self.dt;
-            self.step(tk, &tau, failsafe);
+            let back = (n - 1 - k) as f64 * self.dt;
+            // The amplifier decides per step: a command can go stale
+            // within a catch-up.
+            let tau = self
+                .amplifier
+                .force_at(t - back, &self.phantom.encoder_position());
+            self.step(rel - back, &tau, failsafe);
         }
+        self.counts.stale_force_ticks = self.amplifier.stale_steps();
         self.sense(rel);
         self.publish(t);
     }
@@ -202,14 +204,12 @@ impl PlantLoop {
     fn take_commands(&mut self, t: f64) {
         let limit = self.phantom.params().max_force * (1.0 + 1e-9);
         if let Ok(Some(f)) = self.force_in.latest() {
-            if all_finite(&f.force) && v3(&f.force).norm() <= limit {
-                self.force = v3(&f.force);
-                self.force_seq = f.header.seq;
-                self.force_t = t;
-            } else {
+            let ok = all_finite(&f.force) && v3(&f.force).norm() <= limit;
+            if !ok {
                 self.counts.bad_forces += 1;
-                self.force = Vector3::zeros();
             }
+            self.amplifier
+                .take(t, f.header.seq, ok.then(|| v3(&f.force)));
         }
         if let Ok(Some(c)) = self.cmd_in.latest() {
             let max = self.quad.params().max_thrust;
@@ -280,6 +280,10 @@ impl PlantLoop {
         // The scripted operator presses the device's first button to
         // re-engage after a link cut (`[link_cut]`), as in the simulator.
         let buttons = u32::from(self.reengage.is_some_and(|(a, b)| (a..b).contains(&rel)));
+        let (zero_since_ns, zero_at) = match self.amplifier.zero_since() {
+            Some((since, at)) if !self.silent_amplifier => (nanos(since).max(1), at),
+            _ => (0, Vector3::zeros()),
+        };
         let _ = self.haptic_out.publish(
             t_ns,
             HapticState {
@@ -289,7 +293,9 @@ impl PlantLoop {
                 port_energy: self.port_energy,
                 min_port_energy: self.min_port_energy,
                 device_energy: self.phantom.kinetic_energy() + self.phantom.stop_energy(),
-                applied_force_seq: self.force_seq,
+                applied_force_seq: self.amplifier.seq(),
+                zero_force_since_ns: zero_since_ns,
+                zero_force_position: arr(&zero_at),
                 buttons,
                 ..Default::default()
             },
@@ -325,6 +331,13 @@ impl PlantLoop {
                 ..Default::default()
             },
         );
+    }
+
+    /// Fault injection (`[faults] silent_amplifier`): the amplifier does
+    /// not say where it stopped pushing.
+    pub fn with_silent_amplifier(mut self, silent: bool) -> Self {
+        self.silent_amplifier = silent;
+        self
     }
 
     /// The plant step \[s\].

@@ -167,6 +167,8 @@ json_message!(
         device_energy,
         buttons,
         applied_force_seq,
+        zero_force_since_ns,
+        zero_force_position,
     ],
     skip[reserved]
 );
@@ -181,6 +183,8 @@ json_message!(
         ybar,
         energy,
         spring_energy,
+        pending_dissipation,
+        deficit,
         accepted,
         modulated,
         rejected,
@@ -208,8 +212,9 @@ json_message!(
         reading_ok,
         buttons,
         n_packets,
-    ],
-    skip[reserved]
+        released,
+        released_position,
+    ]
 );
 
 json_message!(

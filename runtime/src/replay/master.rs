@@ -43,12 +43,18 @@ impl Replayed for MasterReplay {
                 sample: f.f64s("packet_sample", 3 * i)?,
             };
         }
+        let released_at = if f.u32("released")? != 0 {
+            Some(v3(&f.f64s("released_position", 0)?))
+        } else {
+            None
+        };
         let reading = if f.u32("reading_ok")? != 0 {
             Some(HapticReading {
                 t: f.f64("reading_t")?,
                 position: v3(&f.f64s("position", 0)?),
                 velocity: v3(&f.f64s("velocity", 0)?),
                 buttons: f.u32("buttons")?,
+                released_at,
             })
         } else {
             None

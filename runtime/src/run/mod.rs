@@ -204,6 +204,12 @@ impl Spawner {
             namespace: self.cfg.rt.rt.namespace.clone(),
             start_ns: self.start_ns - lead_ns,
             end_ns: self.end_ns,
+            stall: self
+                .cfg
+                .rt
+                .faults
+                .stall_of(name)
+                .map(|(at, ns)| (self.start_ns + (at * 1e9).round() as u64, ns)),
         };
         spawn_loop(spec, self.stop.clone(), hb, init).map_err(RunError::Spawn)
     }
@@ -311,7 +317,11 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     let lp = &cfg.scenario.loops;
     let role = opts.role;
     // The plant leads by a few periods so the devices have a first sample
-    // when the controllers' first ticks read them.
+    // when the controllers' first ticks read them, and by half a period
+    // more: the master reads the plant's newest step and its force acts
+    // over the very next one, the zero-order hold its books (PSPM's D_min)
+    // assume; in phase, the master read the step before and its force
+    // acted one step late.
     let plant = role
         .runs(Role::Plant)
         .then(|| {
@@ -319,7 +329,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
                 "plant",
                 &th.plant,
                 lp.master,
-                20_000_000,
+                20_000_000 + (lp.master * 0.5e9).round() as u64,
                 roles::plant(cfg.clone()),
             )
         })

@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use nalgebra::Vector3;
 use teleop_control::master::HapticMaster;
+use teleop_sim::scenario::uav::balance::{Balance, BooksSample};
 use teleop_sim::scenario::uav::teleop::{COLUMNS, Config, Tally, clearance};
 use teleop_sim::summary::PacketCounts;
 use teleop_sim::trace::Trace;
@@ -114,8 +115,8 @@ pub fn record(
         origin: t_origin_ns,
         trace: Trace::new(COLUMNS),
         tally: Tally {
-            min_passivity_margin: f64::INFINITY,
-            min_storage_margin: f64::INFINITY,
+            // V_m(0) = 0: the device starts at rest at the centre, ȳ = 0.
+            balance: Balance::new(e0),
             min_vp_clearance: f64::INFINITY,
             min_uav_clearance: f64::INFINITY,
             ..Default::default()
@@ -124,6 +125,7 @@ pub fn record(
         masters: Vec::with_capacity(PAIRING),
         truth: None,
         storage_margin: 0.0,
+        port_margin: e0,
         diag: BTreeMap::new(),
         rows: 0,
         sink,
@@ -180,6 +182,7 @@ struct Recorder<'a> {
     masters: Vec<MasterState>,
     truth: Option<UavTruth>,
     storage_margin: f64,
+    port_margin: f64,
     diag: BTreeMap<String, LoopDiag>,
     rows: u64,
     sink: Option<TopicSink>,
@@ -224,10 +227,6 @@ impl Recorder<'_> {
         while let Ok(Some(h)) = p.haptic.receive() {
             self.log(&h);
             self.origin.get_or_insert(h.header.t_ns);
-            self.tally.min_passivity_margin = self
-                .tally
-                .min_passivity_margin
-                .min(h.min_port_energy + self.e0);
             keep(&mut self.haptic, h);
         }
         while let Ok(Some(i)) = p.inputs.receive() {
@@ -265,8 +264,11 @@ impl Recorder<'_> {
         }
     }
 
-    /// (4.39) on a master state and the device state it read.
+    /// (4.39) and Th. 4.2 i) on a master state and the device state it
+    /// read ([`Balance`], as the simulator checks them).
     fn pair(&mut self, m: &MasterState) {
+        // Cumulative: the newest is the run's.
+        self.tally.pspm_deficit = Some(m.deficit);
         let Some(h) = self
             .haptic
             .iter()
@@ -275,10 +277,15 @@ impl Recorder<'_> {
         else {
             return;
         };
-        // V_m(0) = 0: the device starts at rest at the centre with ȳ = 0.
-        let storage = h.device_energy + m.spring_energy;
-        self.storage_margin = h.port_energy - (storage + m.energy - self.e0);
-        self.tally.min_storage_margin = self.tally.min_storage_margin.min(self.storage_margin);
+        let books = BooksSample {
+            port: h.port_energy,
+            device: h.device_energy,
+            spring: m.spring_energy,
+            energy: m.energy,
+            pending: m.pending_dissipation,
+        };
+        self.storage_margin = self.tally.balance.sample(&books);
+        self.port_margin = h.port_energy + self.e0 - m.energy - m.pending_dissipation;
     }
 
     fn row(&mut self, v: &VpState) {
@@ -322,7 +329,7 @@ impl Recorder<'_> {
             m.ybar[2],
             m.energy,
             h.port_energy,
-            h.port_energy + self.e0,
+            self.port_margin,
             self.storage_margin,
             clearance(self.cfg, &p),
             clearance(self.cfg, &x),
@@ -355,19 +362,11 @@ impl Recorder<'_> {
     }
 
     fn finish(
-        mut self,
+        self,
         gaps: BTreeMap<&'static str, u64>,
         out_of_order: u64,
         restarts: u64,
     ) -> Recording {
-        for v in [
-            &mut self.tally.min_passivity_margin,
-            &mut self.tally.min_storage_margin,
-        ] {
-            if v.is_infinite() {
-                *v = f64::NAN;
-            }
-        }
         Recording {
             trace: self.trace,
             tally: self.tally,

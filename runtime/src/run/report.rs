@@ -86,6 +86,7 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
     }
     if let Some(m) = &r.master {
         s.figure("master_bad_readings", m.counts.bad_readings as f64);
+        s.figure("master_device_releases", m.counts.releases as f64);
         link_figures(s, "slave_to_master", &m.link);
     }
     if let Some(v) = &r.vp {
@@ -338,7 +339,8 @@ fn loops_json(r: &RunResult) -> String {
             serde_json::json!({
                 "bad_readings": c.bad_readings, "write_errors": c.write_errors,
                 "received": c.received, "accepted": c.accepted, "modulated": c.modulated,
-                "rejected": c.rejected, "sent": c.sent, "frames": receiver(&m.link),
+                "rejected": c.rejected, "sent": c.sent, "releases": c.releases,
+                "frames": receiver(&m.link),
                 "energy_J": m.energy,
             }),
         );

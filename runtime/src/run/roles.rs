@@ -25,9 +25,10 @@ fn e<E: core::fmt::Display>(what: &'static str) -> impl Fn(E) -> String {
 
 impl RtLoop for PlantLoop {
     type Summary = PlantCounts;
-    fn tick(&mut self, t: f64, dt: f64) {
-        let steps = (dt / self.period()).round().max(1.0) as u64;
-        PlantLoop::tick(self, t, steps);
+    fn tick(&mut self, t: f64, _dt: f64) {
+        // The plant keeps its own time: a late wake-up the executor did
+        // not count as missed is integrated too.
+        PlantLoop::tick(self, t);
     }
     fn safe_stop(&mut self, _t: f64) {}
     fn summary(&self) -> PlantCounts {
@@ -38,7 +39,9 @@ impl RtLoop for PlantLoop {
 /// Build the plant loop.
 pub fn plant(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<PlantLoop, String> {
     move |node, t0| {
-        PlantLoop::new(&cfg.scenario, cfg.rt.rt.seed, node, t0).map_err(|err| err.to_string())
+        PlantLoop::new(&cfg.scenario, cfg.rt.rt.seed, node, t0)
+            .map(|p| p.with_silent_amplifier(cfg.rt.faults.silent_amplifier))
+            .map_err(|err| err.to_string())
     }
 }
 

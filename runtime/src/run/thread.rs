@@ -54,6 +54,10 @@ pub struct LoopSpec {
     pub start_ns: u64,
     /// End of the run (`CLOCK_MONOTONIC` ns).
     pub end_ns: u64,
+    /// An injected stall (`[faults]`): after its first tick at or after
+    /// this time (`CLOCK_MONOTONIC` ns), the thread sleeps this long (ns),
+    /// once.
+    pub stall: Option<(u64, u64)>,
 }
 
 /// Why a loop thread did not run.
@@ -144,12 +148,20 @@ where
     let per_second = (1_000_000_000 / spec.period_ns).max(1);
     let period = secs(spec.period_ns);
     let start = read_cpu_times();
+    let mut stall = spec.stall;
     while !stop.load(Ordering::Relaxed) {
         let tick = periodic.wait_next();
         if tick.deadline >= spec.end_ns {
             break;
         }
         body.tick(secs(tick.woke), period * (tick.missed + 1) as f64);
+        if let Some((at, ns)) = stall
+            && tick.woke >= at
+        {
+            // Fault injection only (`[faults]`, refused with real devices).
+            stall = None;
+            std::thread::sleep(std::time::Duration::from_nanos(ns));
+        }
         heartbeat.beat();
         if tick.index % per_second == 0 {
             publish_diag(&mut diag, &periodic, name, -1.0);

@@ -157,13 +157,14 @@ pub fn passed(summary: &serde_json::Value, names: &[&str], log: &str) {
     }
 }
 
-/// The checks of a `[link_cut]` run: the energy bound and storage
-/// (Th. 4.2 i, (4.39)), clearance, and each step of the link loss: hold
-/// after T_hold, land after T_land, no automatic re-engagement, the
-/// operator's re-engage.
-pub const LINK_CUT_CHECKS: [&str; 8] = [
+/// The checks of a `[link_cut]` run: the energy bound, storage and
+/// deficit (Th. 4.2 i, (4.39), Algorithm 1), clearance, and each step of
+/// the link loss: hold after T_hold, land after T_land, no automatic
+/// re-engagement, the operator's re-engage.
+pub const LINK_CUT_CHECKS: [&str; 9] = [
     "passivity_margin_J",
     "storage_margin_J",
+    "pspm_deficit_J",
     "vp_min_clearance_m",
     "watchdog_trip_delay_s",
     "vp_speed_while_holding_mps",
@@ -204,40 +205,6 @@ pub fn sim_recording(
         .arg(mcap)
         .output()
         .unwrap()
-}
-
-/// Why a finished run's failure is the host's, not the code's: the one
-/// failing check is the storage inequality (4.39), whose 1 mJ slack is
-/// the sampled spring's leak over one 1 ms period, and the haptic loop
-/// was open for 5 periods or more: the master or the device's plant
-/// stalled that long (a force held five times as long leaks some 25
-/// times as much). `None` if anything else failed, or both kept their
-/// deadlines. `out` is the run's report directory.
-pub fn stalled_storage(out: &Path) -> Option<String> {
-    let summary = json(&out.join("summary.json"));
-    let failing: Vec<&str> = summary["checks"]
-        .as_array()?
-        .iter()
-        .filter(|c| c["passed"] != true)
-        .filter_map(|c| c["name"].as_str())
-        .collect();
-    if failing != ["storage_margin_J"] {
-        return None;
-    }
-    let loops = json(&out.join("loops.json"));
-    let (name, stall_ns) = loops["loops"]
-        .as_array()?
-        .iter()
-        .filter(|l| l["name"] == "master" || l["name"] == "plant")
-        .filter_map(|l| Some((l["name"].as_str()?, l["lateness"]["max_ns"].as_u64()?)))
-        .max_by_key(|(_, ns)| *ns)?;
-    (stall_ns >= 5_000_000).then(|| {
-        format!(
-            "storage_margin_J {} failed after a {:.1} ms stall of the {name} loop",
-            check(&summary, "storage_margin_J")["value"],
-            stall_ns as f64 * 1e-6,
-        )
-    })
 }
 
 /// The tests' Python: a virtual environment of its own, the one `.ci/run`

@@ -19,6 +19,7 @@ use teleop_control::uav::DesiredTrajectory;
 use teleop_control::virtual_point::{VirtualPoint, VirtualPointParams};
 use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
 
+use super::balance::{Balance, BooksSample};
 use super::rig::{FlightConfig, FlightRig};
 use crate::channel::{Channel, ChannelParams, Direction};
 use crate::figure::{Panel, Shape};
@@ -113,8 +114,9 @@ pub struct Checks {
     /// Relative error allowed between the measured and the predicted
     /// steady-state force of Th. 4.2 ii.
     pub force_tolerance: f64,
-    /// Slack allowed on the storage inequality (4.39) \[J\]: the sampled-spring
-    /// leak between two receptions, charged at the next one.
+    /// Slack allowed on the storage inequality (4.39) over any interval
+    /// and on the port bound of Th. 4.2 i) \[J\]: what the books' encoder
+    /// positions leave unmatched (the pending term is in the books).
     pub storage_tolerance: f64,
     /// Descent speed while landing \[m/s\].
     pub landing_speed: f64,
@@ -316,9 +318,9 @@ pub(super) fn run(
     let mut port_energy = 0.0;
     let e0 = master.energy();
     let v0 = phantom.kinetic_energy() + phantom.stop_energy() + master.spring_energy(&q0);
-    let mut min_storage_margin = f64::INFINITY;
+    let mut balance = Balance::new(v0 + e0);
     let mut storage_margin = 0.0;
-    let mut min_margin = f64::INFINITY;
+    let mut port_margin = v0 + e0;
     let mut min_vp_clearance = f64::INFINITY;
     let mut min_uav_clearance = f64::INFINITY;
     let mut human = Vector3::zeros();
@@ -357,6 +359,17 @@ pub(super) fn run(
             // coming period must use the set-position PSPM just paid for.
             let out = master.step(dt, &q, &qd);
             tau = out.force;
+            // (4.39) and Th. 4.2 i) at the tick, where PSPM's books end at
+            // the reading `q` (its pending term included).
+            let books = BooksSample {
+                port: port_energy,
+                device: phantom.kinetic_energy() + phantom.stop_energy(),
+                spring: master.spring_energy(&q),
+                energy: master.energy(),
+                pending: master.pending_dissipation(),
+            };
+            storage_margin = balance.sample(&books);
+            port_margin = port_energy + v0 + e0 - books.energy - books.pending;
             master_watchdog.update(t);
             human = deck.human(|| operator.force(t, &phantom.q(), &qd))?;
             if up_timer.poll_secs(t) {
@@ -458,7 +471,6 @@ pub(super) fn run(
         if i % record_every == 0 {
             let ybar = master.set_position();
             let q = phantom.q();
-            let margin = port_energy + e0;
             trace.push(&[
                 t,
                 q.x,
@@ -490,7 +502,7 @@ pub(super) fn run(
                 ybar.z,
                 master.energy(),
                 port_energy,
-                margin,
+                port_margin,
                 storage_margin,
                 clearance(&vp_out.p),
                 clearance(&s.position),
@@ -516,13 +528,6 @@ pub(super) fn run(
             )
             .map_err(|e| ScenarioError::Config(format!("phantom integration failed: {e:?}")))?;
         port_energy += human.dot(&(phantom.q() - q_before));
-        min_margin = min_margin.min(port_energy + e0);
-        // (4.39) with its storage: ∫fᵀq̇ ≥ V_m(T) − V_m(0) + E(N) − E(0).
-        let qn = phantom.q();
-        // spring_energy is ½‖q‖²_K₁ + ½‖q − ȳ‖²_K.
-        let storage = phantom.kinetic_energy() + phantom.stop_energy() + master.spring_energy(&qn);
-        storage_margin = port_energy - (storage - v0 + master.energy() - e0);
-        min_storage_margin = min_storage_margin.min(storage_margin);
         rig.advance(dt, &mut deck)?;
         let v = rig.quad.velocity();
         accel = ((v - prev_v) / dt).norm();
@@ -534,8 +539,7 @@ pub(super) fn run(
         LinkSummary::of(down.channel()),
     ]);
     let tally = Tally {
-        min_passivity_margin: min_margin,
-        min_storage_margin,
+        balance,
         min_vp_clearance,
         min_uav_clearance,
         pspm_modulated: master.pspm().stats().modulated,
@@ -564,10 +568,9 @@ pub(super) fn run(
 /// recorded ones), for [`report`].
 #[derive(Debug, Clone, Default)]
 pub struct Tally {
-    /// Minimum of `∫fᵀq̇ + E(0)` (Th. 4.2 i) \[J\].
-    pub min_passivity_margin: f64,
-    /// Minimum of the storage margin of (4.39) \[J\].
-    pub min_storage_margin: f64,
+    /// The master's energy balance, one sample per master tick (Th. 4.2
+    /// i), (4.39)).
+    pub balance: Balance,
     /// Minimum clearance of the virtual point to an obstacle's `μ` \[m\].
     pub min_vp_clearance: f64,
     /// Minimum clearance of the UAV to an obstacle's `μ` \[m\].
@@ -635,18 +638,30 @@ pub fn report(
         duration: cfg.run.duration,
         ..Default::default()
     };
+    let tol = cfg.checks.storage_tolerance;
     summary.at_least(
         "passivity_margin_J",
-        "Th. 4.2 i): ∫fᵀq̇ ≥ −(V_m(0) + E(0)) [bound: theory]",
-        tally.min_passivity_margin,
-        0.0,
+        "Th. 4.2 i) with the energy the reservoir released: ∫₀ᵗfᵀq̇ ≥ −(V_m(0) + \
+         E(0) − E(t) − P(t)) at every master tick ((4.39) with V_m(t) ≥ 0; \
+         E(t) + P(t) above the theorem's −(V_m(0) + E(0)), which no leak under \
+         E(0) could fail) [bound: theory 0, less storage_tolerance]",
+        tally.balance.port_margin(),
+        -tol,
     );
     summary.at_least(
         "storage_margin_J",
-        "(4.39): ∫fᵀq̇ ≥ V_m(T) − V_m(0) + E(N) − E(0) [bound: theory ≥ 0, less the \
-         sampled-spring leak pending between receptions]",
-        tally.min_storage_margin,
-        -cfg.checks.storage_tolerance,
+        "(4.39) on every interval [t₁, t₂] of the run: ∫fᵀq̇ ≥ ΔV_m + ΔE + ΔP, \
+         P the dissipation PSPM recorded and has not yet credited (the \
+         sampled springs' pending term, errata item 8); the value is the \
+         largest shortfall over any interval, so early dissipation cannot \
+         hide a later leak [bound: theory 0, less storage_tolerance: the \
+         books use encoder positions]",
+        tally.balance.worst_interval(),
+        -tol,
+    );
+    summary.figure(
+        "storage_margin_from_start_J",
+        tally.balance.min_from_start(),
     );
     match tally.pspm_deficit {
         Some(d) if cfg.master.use_pspm => summary.at_most(
