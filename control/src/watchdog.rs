@@ -76,6 +76,18 @@ impl LinkWatchdog {
         })
     }
 
+    /// A watchdog for a side that starts in its safe state: it follows the
+    /// peer only after a packet carrying the operator's re-engage flag, as
+    /// after a link loss (a restarted slave must not act on the operator's
+    /// push before the operator deliberately re-engages). Silent from `t0`
+    /// on, it holds after `T_hold` and lands after `T_land` as any side.
+    pub fn awaiting_reengage(params: WatchdogParams, t0: f64) -> Result<Self, ParamError> {
+        Ok(Self {
+            state: LinkState::AwaitingReengage,
+            ..Self::new(params, t0)?
+        })
+    }
+
     /// An accepted packet arrived at `t`; `reengage` is its operator flag.
     pub fn packet(&mut self, t: f64, reengage: bool) {
         if t.is_finite() && t > self.last_packet {
@@ -147,6 +159,36 @@ mod tests {
                 land_after: 0.5
             }
             .validate()
+            .is_err()
+        );
+    }
+
+    /// Started in its safe state, the side ignores packets without the
+    /// re-engage flag, holds and lands on silence like any side, and
+    /// follows the peer from the first flagged packet; starting is not a
+    /// link loss (no trip counted).
+    #[test]
+    fn a_side_started_awaiting_reengage_follows_only_the_operators_flag() {
+        let p = WatchdogParams::default();
+        let mut w = LinkWatchdog::awaiting_reengage(p, 10.0).unwrap();
+        assert_eq!(w.update(10.1), LinkState::AwaitingReengage);
+        w.packet(10.2, false);
+        assert_eq!(w.update(10.3), LinkState::AwaitingReengage);
+        assert_eq!(w.update(10.8), LinkState::Holding);
+        assert_eq!(w.update(15.3), LinkState::Landing);
+        w.packet(15.4, false);
+        assert_eq!(w.update(15.5), LinkState::AwaitingReengage);
+        w.packet(15.6, true);
+        assert_eq!(w.update(15.7), LinkState::Engaged);
+        assert_eq!(w.trips(), 0);
+        assert!(
+            LinkWatchdog::awaiting_reengage(
+                WatchdogParams {
+                    hold_after: -1.0,
+                    ..p
+                },
+                0.0
+            )
             .is_err()
         );
     }

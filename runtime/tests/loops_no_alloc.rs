@@ -58,7 +58,7 @@ fn every_loop_body_runs_without_allocating() {
     let t0 = 1000.0;
     let mut plant = roles::plant(cfg.clone())(&node, t0).unwrap();
     let mut master = roles::master(cfg.clone())(&node, t0).unwrap();
-    let mut vp = roles::virtual_point(cfg.clone())(&node, t0).unwrap();
+    let mut vp = roles::virtual_point(cfg.clone(), false)(&node, t0).unwrap();
     let mut flight = roles::flight(cfg.clone())(&node, t0).unwrap();
     // The link relay is not a real-time loop (it runs on its own thread on
     // the normal scheduler); it is pumped here, outside the counts.

@@ -10,11 +10,10 @@
 
 mod common;
 
-use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{check, json, teleop};
+use common::{check, json, start_role as start, teleop};
 
 fn scratch(name: &str) -> std::path::PathBuf {
     common::scratch("it", name)
@@ -28,25 +27,11 @@ fn finish(c: Child, what: &str) -> (std::process::ExitStatus, String) {
 const NEAR_OBSTACLE: &str =
     "[virtual_point]\nobstacles = [ { center = [0.0, 0.3, -1.0], mu = 0.3, d = 0.8, k = 0.02 } ]\n";
 
-fn start(role: &str, ns: &str, dir: &Path, config: &Path, duration: &str) -> Child {
-    Command::new(teleop())
-        .args([
-            "run",
-            "--role",
-            role,
-            "--namespace",
-            ns,
-            "--duration",
-            duration,
-        ])
-        .arg("--config")
-        .arg(config)
-        .arg("--out")
-        .arg(dir.join(role))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+/// One scheduled start for the processes of a run: a slave started with
+/// it is engaged at once (any other start holds until the operator's
+/// re-engage).
+fn scheduled() -> Option<f64> {
+    Some(common::unix_now() + 1.5)
 }
 
 #[test]
@@ -55,11 +40,11 @@ fn three_processes_teleoperate_in_order_passively_and_clear_of_the_obstacle() {
     let ns = format!("teleop-it-{}-three", std::process::id());
     let config = dir.join("run.toml");
     std::fs::write(&config, NEAR_OBSTACLE).unwrap();
-    let recorder = start("recorder", &ns, &dir, &config, "9s");
-    std::thread::sleep(Duration::from_millis(300));
-    let plant = start("plant", &ns, &dir, &config, "8s");
-    let slave = start("slave", &ns, &dir, &config, "8s");
-    let master = start("master", &ns, &dir, &config, "8s");
+    let at = scheduled();
+    let recorder = start("recorder", &ns, &dir, &config, "8.5s", at);
+    let plant = start("plant", &ns, &dir, &config, "8s", at);
+    let slave = start("slave", &ns, &dir, &config, "8s", at);
+    let master = start("master", &ns, &dir, &config, "8s", at);
     let mut log = String::new();
     for (c, what) in [(plant, "plant"), (slave, "slave"), (master, "master")] {
         let (status, text) = finish(c, what);
@@ -91,7 +76,9 @@ fn three_processes_teleoperate_in_order_passively_and_clear_of_the_obstacle() {
     }
     // The UAV went into the obstacle's field (clearance below d − μ = 0.5 m,
     // from 1.0 m at the start) and stayed clear of it.
-    let clearance = fig("uav_min_clearance_m");
+    let clearance = check(&summary, "uav_min_clearance_m")["value"]
+        .as_f64()
+        .unwrap();
     assert!(
         clearance > 0.0 && clearance < 0.45,
         "clearance {clearance}\n{log}"
@@ -141,19 +128,20 @@ fn a_plant_killed_with_sigkill_restarts_and_reclaims_its_streams() {
     let ns = format!("teleop-it-{}-kill", std::process::id());
     let config = dir.join("run.toml");
     std::fs::write(&config, "").unwrap();
-    let master = start("master", &ns, &dir, &config, "8s");
-    let slave = start("slave", &ns, &dir, &config, "8s");
-    let mut first = start("plant", &ns, &dir.join("first"), &config, "8s");
-    std::thread::sleep(Duration::from_millis(2500));
+    let at = scheduled();
+    let master = start("master", &ns, &dir, &config, "8s", at);
+    let slave = start("slave", &ns, &dir, &config, "8s", at);
+    let mut first = start("plant", &ns, &dir.join("first"), &config, "8s", at);
+    std::thread::sleep(Duration::from_millis(2500 + 1500));
     first.kill().unwrap(); // SIGKILL: no destructor runs, the ports stay registered
     let _ = first.wait();
     std::thread::sleep(Duration::from_millis(300));
-    let second = start("plant", &ns, &dir.join("second"), &config, "4s");
+    let second = start("plant", &ns, &dir.join("second"), &config, "4s", None);
     std::thread::sleep(Duration::from_millis(1500));
     // While the new plant runs, a third one is refused: `haptic/state` has
     // one publisher. This is the refusal the killed plant's port would
     // cause forever without the dead-node cleanup.
-    let third = start("plant", &ns, &dir.join("third"), &config, "1s");
+    let third = start("plant", &ns, &dir.join("third"), &config, "1s", None);
     let (status, text) = finish(third, "third plant");
     assert!(!status.success(), "{text}");
     assert!(text.contains("haptic/state"), "{text}");
@@ -186,7 +174,7 @@ fn sigterm_stops_a_run_cleanly_and_writes_its_report() {
     let ns = format!("teleop-it-{}-term", std::process::id());
     let config = dir.join("run.toml");
     std::fs::write(&config, "").unwrap();
-    let child = start("all", &ns, &dir, &config, "60s");
+    let child = start("all", &ns, &dir, &config, "60s", None);
     std::thread::sleep(Duration::from_secs(3));
     // SAFETY: plain kill(2) on our own child's pid.
     let r = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
@@ -278,7 +266,7 @@ fn sim_and_rt_agree_on_the_same_scenario() {
     let ns = format!("teleop-it-{}-simrt", std::process::id());
     let config = dir.join("run.toml");
     std::fs::write(&config, &overrides).unwrap();
-    let (status, text) = finish(start("all", &ns, &dir, &config, "8s"), "teleop run");
+    let (status, text) = finish(start("all", &ns, &dir, &config, "8s", None), "teleop run");
     assert!(matches!(status.code(), Some(0 | 1)), "{text}");
     let rt = json(&dir.join("all/summary.json"));
     for s in [&sim, &rt] {
@@ -286,16 +274,16 @@ fn sim_and_rt_agree_on_the_same_scenario() {
             "passivity_margin_J",
             "storage_margin_J",
             "vp_min_clearance_m",
+            "uav_min_clearance_m",
             "uav_tracking_error_m",
         ] {
             assert_eq!(check(s, name)["passed"], true, "{name}: {s}\n{text}");
         }
     }
-    let f = |s: &serde_json::Value, n: &str| s["figures"][n].as_f64().unwrap();
     let c = |s: &serde_json::Value, n: &str| check(s, n)["value"].as_f64().unwrap();
     let (u_sim, u_rt) = (
-        f(&sim, "uav_min_clearance_m"),
-        f(&rt, "uav_min_clearance_m"),
+        c(&sim, "uav_min_clearance_m"),
+        c(&rt, "uav_min_clearance_m"),
     );
     assert!(
         (u_sim - u_rt).abs() < 0.05,
@@ -338,10 +326,11 @@ fn a_slave_killed_with_sigkill_leaves_the_vehicle_to_its_failsafe() {
             format!("[quadrotor.failsafe]\ntimeout = {timeout:?}\n"),
         )
         .unwrap();
-        let plant = start("plant", &ns, &dir, &config, "9s");
-        let master = start("master", &ns, &dir, &config, "9s");
-        let mut slave = start("slave", &ns, &dir, &config, "9s");
-        std::thread::sleep(Duration::from_millis(3000));
+        let at = scheduled();
+        let plant = start("plant", &ns, &dir, &config, "9s", at);
+        let master = start("master", &ns, &dir, &config, "9s", at);
+        let mut slave = start("slave", &ns, &dir, &config, "9s", at);
+        std::thread::sleep(Duration::from_millis(3000 + 1500));
         slave.kill().unwrap(); // SIGKILL: the flight loop stops mid-command
         let _ = slave.wait();
         let (status, ptext) = finish(plant, "plant");

@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
@@ -105,6 +106,48 @@ fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The runs of consecutive points of `pts` with both coordinates finite
+/// (at least one run, maybe empty, so every series gets its legend): a
+/// line breaks where a value is missing (NaN, a stream the real-time
+/// recorder found silent) instead of joining the two sides of the gap.
+fn finite_runs(pts: impl Iterator<Item = (f64, f64)>) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = vec![Vec::new()];
+    for (a, b) in pts {
+        if a.is_finite() && b.is_finite() {
+            if let Some(run) = runs.last_mut() {
+                run.push((a, b));
+            }
+        } else if runs.last().is_some_and(|r| !r.is_empty()) {
+            runs.push(Vec::new());
+        }
+    }
+    if runs.len() > 1 && runs.last().is_some_and(Vec::is_empty) {
+        runs.pop();
+    }
+    runs
+}
+
+/// `pts` as a line in `color` labelled `label` in the legend, broken
+/// where a value is missing (see [`finite_runs`]).
+fn draw_line(
+    chart: &mut ChartContext<'_, BitMapBackend<'_>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    pts: impl Iterator<Item = (f64, f64)>,
+    color: RGBColor,
+    label: &str,
+) -> std::io::Result<()> {
+    for (k, run) in finite_runs(pts).into_iter().enumerate() {
+        let drawn = chart
+            .draw_series(LineSeries::new(run, color.stroke_width(2)))
+            .map_err(err)?;
+        if k == 0 {
+            drawn.label(label).legend(move |(x, y)| {
+                PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+        }
+    }
+    Ok(())
+}
+
 fn err<E: std::fmt::Display>(e: E) -> std::io::Error {
     std::io::Error::other(e.to_string())
 }
@@ -151,19 +194,8 @@ pub fn time_series(
             .map_err(err)?;
         for (i, (s, c)) in panel.series.iter().zip(cols.iter()).enumerate() {
             let color = COLORS[i % COLORS.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    t.iter()
-                        .copied()
-                        .zip(c.iter().copied())
-                        .filter(|(_, v)| v.is_finite()),
-                    color.stroke_width(2),
-                ))
-                .map_err(err)?
-                .label(s.label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2))
-                });
+            let pts = t.iter().copied().zip(c.iter().copied());
+            draw_line(&mut chart, pts, color, &s.label)?;
         }
         chart
             .configure_series_labels()
@@ -258,17 +290,8 @@ pub fn plane(
     }
     for (i, (label, px, py)) in paths.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
-        chart
-            .draw_series(LineSeries::new(
-                px.iter()
-                    .copied()
-                    .zip(py.iter().copied())
-                    .filter(|(a, b)| a.is_finite() && b.is_finite()),
-                color.stroke_width(2),
-            ))
-            .map_err(err)?
-            .label(*label)
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2)));
+        let pts = px.iter().copied().zip(py.iter().copied());
+        draw_line(&mut chart, pts, color, label)?;
     }
     chart
         .configure_series_labels()
@@ -283,6 +306,17 @@ pub fn plane(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lines_break_at_missing_values() {
+        let nan = f64::NAN;
+        let pts = [(0.0, 1.0), (1.0, nan), (2.0, 2.0), (3.0, 3.0), (4.0, nan)];
+        assert_eq!(
+            finite_runs(pts.into_iter()),
+            vec![vec![(0.0, 1.0)], vec![(2.0, 2.0), (3.0, 3.0)]]
+        );
+        assert_eq!(finite_runs([(0.0, nan)].into_iter()), vec![Vec::new()]);
+    }
 
     #[test]
     fn draws_pngs() {

@@ -45,6 +45,11 @@ impl Trace {
         self.data.extend_from_slice(row);
     }
 
+    /// Keep the first `rows` rows (all if there are fewer).
+    pub fn truncate(&mut self, rows: usize) {
+        self.data.truncate(rows * self.columns.len());
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         if self.columns.is_empty() {
@@ -121,5 +126,8 @@ mod tests {
         assert_eq!(t.to_csv(), "t [s],q1 [m]\n0,0.1\n0.001,-0.00000025\n");
         assert_eq!(t.column("q1").unwrap(), vec![0.1, -2.5e-7]);
         assert!(t.column("nope").is_none());
+        t.truncate(1);
+        assert_eq!(t.len(), 1);
+        assert_eq!(t.column("t").unwrap(), vec![0.0]);
     }
 }

@@ -149,6 +149,12 @@ const CASES: &[(&str, &str, &str, &str)] = &[
     ),
     (
         "uav_teleop",
+        "uav_min_clearance_m",
+        "[wind]\nmean = [0.0, 1.5, 0.0]\n",
+        "a steady 1.5 N wind pushing the UAV east into the obstacle",
+    ),
+    (
+        "uav_teleop",
         "free_flight_force_rel_error",
         "[master]\nforce_limit = 0.45\n",
         "force limit 0.45 N",

@@ -56,6 +56,10 @@ pub struct FlightInputs {
     pub desired_read: u32,
     /// Its `landed` field.
     pub desired_landed: u32,
+    /// Its `placed` field.
+    pub desired_placed: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
 }
 
 stamped!(FlightInputs);

@@ -33,6 +33,14 @@ pub struct VpState {
     pub link_state: u32,
     /// 1 once the landing target is on the ground: motors to idle.
     pub landed: u32,
+    /// 1 while the virtual point stands where the vehicle's fresh
+    /// estimate put it; 0 before the first estimate and whenever the
+    /// estimate is lost (a slave just started, a silent motion capture):
+    /// `x`, `v`, `a`, `j` are then no trajectory and the flight loop holds
+    /// the vehicle where it is.
+    pub placed: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
     /// Master → slave packets delivered by the link / accepted.
     pub up_received: u64,
     /// Accepted (newer than the last, finite).

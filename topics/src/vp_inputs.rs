@@ -12,7 +12,8 @@ pub const VP_MAX_PACKETS: usize = 8;
 
 /// The inputs of one virtual-environment tick: its clock, the flight
 /// loop's estimate as the loop read it, and the `q(k)` packets the link
-/// delivered, plus the loop's start time (not in the run's config).
+/// delivered, plus the loop's start time and how it started (not in the
+/// run's config).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("teleop::VpInputs")]
@@ -44,8 +45,9 @@ pub struct VpInputs {
     pub estimate_valid: u32,
     /// How many of the packet slots are used.
     pub n_packets: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// 1 if the loop started in its hold state, awaiting the operator's
+    /// re-engage (any start but the run's scheduled one), 0 if engaged.
+    pub start_held: u32,
 }
 
 stamped!(VpInputs);

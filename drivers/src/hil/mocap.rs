@@ -58,7 +58,10 @@ impl HilMocapConfig {
 /// accepted one (a duplicate or a step back), its delivery time is before
 /// the last accepted one, or it was captured after it was delivered
 /// (`OutOfRange`). A refused frame is consumed: the next `read` takes the
-/// next one, and the current frame stays the last accepted one.
+/// next one, and the current frame stays the last accepted one. A new
+/// publisher (the plant's process restarted: the topic's numbering began
+/// again) starts a new frame counter: its frames are taken from its first,
+/// not refused until they pass the old counter.
 #[derive(Debug)]
 pub struct MocapOverTopics {
     config: HilMocapConfig,
@@ -74,6 +77,8 @@ pub struct MocapOverTopics {
     last: Option<(u64, u64)>,
     /// Time of the first `read`, ns (the silence count before any frame).
     first_read: Option<u64>,
+    /// Publisher restarts seen on `uav/mocap`.
+    restarts: u64,
 }
 
 impl MocapOverTopics {
@@ -97,6 +102,7 @@ impl MocapOverTopics {
             has_frame: false,
             last: None,
             first_read: None,
+            restarts: 0,
         })
     }
 
@@ -161,6 +167,11 @@ impl MotionCapture for MocapOverTopics {
                 _ => Ok(None),
             };
         };
+        let restarts = self.frames.stats().restarts;
+        if restarts != self.restarts {
+            self.restarts = restarts;
+            self.last = None;
+        }
         let pose = self.accept(&s).map_err(|why| HilError::BadSample {
             topic: self.frames.name(),
             why,
@@ -304,6 +315,39 @@ mod tests {
         assert_eq!(
             m.read(delivered + 0.11, 0.02).unwrap_err().kind(),
             ErrorKind::Timeout
+        );
+    }
+
+    /// The plant restarted: a new `uav/mocap` publisher numbers its frames
+    /// from 1 again. Its frames are taken at once; a frame counter that
+    /// steps back within one publisher is still refused.
+    #[test]
+    fn a_restarted_publisher_is_a_new_frame_counter() {
+        let (dev_node, plant) = nodes("mocap-restart");
+        let mut m = MocapOverTopics::new(&dev_node, &HilMocapConfig::default()).unwrap();
+        m.configure().unwrap();
+        m.activate().unwrap();
+        let mut p = plant.publisher(&streams::UAV_MOCAP).unwrap();
+        for k in 1..=5 {
+            let (at, s) = frame(k);
+            p.publish(at, s).unwrap();
+        }
+        let time = seconds(frame(5).0) + 0.01;
+        while m.read(time, 0.02).unwrap().is_some() {}
+        drop(p);
+        let mut q = plant.publisher(&streams::UAV_MOCAP).unwrap();
+        for k in 1..=2 {
+            let (at, s) = frame(k);
+            q.publish(at + t_ns(1.0), s).unwrap();
+        }
+        let later = time + 1.0;
+        assert_eq!(m.read(later, 0.02).unwrap().unwrap().frame, 1);
+        assert_eq!(m.read(later, 0.02).unwrap().unwrap().frame, 2);
+        let (at, s) = frame(1);
+        q.publish(at + t_ns(1.0) + 1, s).unwrap();
+        assert_eq!(
+            m.read(later, 0.02).unwrap_err().kind(),
+            ErrorKind::OutOfRange
         );
     }
 }

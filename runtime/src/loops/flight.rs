@@ -16,7 +16,7 @@ use teleop_topics::{
     FLIGHT_MAX_FRAMES, FlightInputs, Publisher, Subscriber, UavEstimateSample, VpState, mocap_end,
 };
 
-pub use super::flight_core::DESIRED_TIMEOUT;
+pub use super::flight_core::{DESIRED_TIMEOUT, FRAME_TIMEOUT};
 use super::flight_core::{FlightCore, MocapEnd, MocapFrame};
 use super::{arr, nanos};
 
@@ -32,6 +32,9 @@ pub struct FlightCounts {
     /// Ticks whose desired trajectory was missing, stale or non-finite
     /// (the UAV held its position).
     pub bad_desired: u64,
+    /// Ticks without a command: the motion capture was lost, the
+    /// vehicle's own failsafe flew ([`FRAME_TIMEOUT`]).
+    pub lost_ticks: u64,
     /// Commands that carried a saturation flag.
     pub saturated: u64,
     /// Commands the vehicle's driver refused.
@@ -62,9 +65,8 @@ pub struct FlightLoop<U: Uav, M: MotionCapture> {
 
 impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
     /// The loop flying `uav` after the desired trajectory of `ports`, with
-    /// `mocap`'s body `body` as the vehicle, holding `start` until the
-    /// first trajectory arrives.
-    #[allow(clippy::too_many_arguments)]
+    /// `mocap`'s body `body` as the vehicle, holding it where it is until
+    /// the first trajectory of a placed virtual point arrives.
     pub fn new(
         backstepping: BacksteppingParams,
         estimator: EstimatorParams,
@@ -72,11 +74,10 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
         mocap: M,
         body: &'static str,
         ports: FlightPorts,
-        start: Vector3<f64>,
         t0: f64,
     ) -> Result<Self, teleop_control::ParamError> {
         Ok(Self {
-            core: FlightCore::new(backstepping, estimator, start, t0)?,
+            core: FlightCore::new(backstepping, estimator, t0)?,
             uav,
             mocap,
             body,
@@ -107,12 +108,16 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             inputs.desired_origin_t_ns = v.origin_t_ns;
             inputs.desired = [v.x, v.v, v.a, v.j];
             inputs.desired_landed = v.landed;
+            inputs.desired_placed = v.placed;
         }
         let _ = self.ports.inputs_out.publish(nanos(t), inputs);
         let out = self
             .core
             .tick(t, dt, &self.frames[..n], end, desired.as_ref());
-        if self.uav.write(t, dt, &out.command).is_err() {
+        // Nothing written when the vehicle is lost: its failsafe flies.
+        if let Some(c) = &out.command
+            && self.uav.write(t, dt, c).is_err()
+        {
             self.write_errors += 1;
         }
         let _ = self.ports.estimate_out.publish(nanos(t), out.estimate);
@@ -174,6 +179,7 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             bad_frames: c.bad_frames,
             blind_ticks: c.blind_ticks,
             bad_desired: c.bad_desired,
+            lost_ticks: c.lost_ticks,
             saturated: c.saturated,
             write_errors: self.write_errors,
         }

@@ -10,6 +10,7 @@ use teleop_sim::plant::{Failsafe, Phantom, PhantomInput, Quadrotor, QuadrotorInp
 use teleop_sim::rng::Rng;
 use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::invalid;
+use teleop_sim::scenario::uav::reengage::Presses;
 use teleop_sim::scenario::uav::teleop::{Config, operator_for};
 use teleop_sim::sensor::{Mocap, Pose};
 use teleop_topics::{
@@ -103,7 +104,7 @@ pub struct PlantLoop {
     prev_v: Vector3<f64>,
     accel: f64,
     disturbance: Vector3<f64>,
-    reengage: Option<(f64, f64)>,
+    presses: Presses,
     force_in: Subscriber<HapticForce>,
     cmd_in: Subscriber<UavCommandSample>,
     haptic_out: Publisher<HapticState>,
@@ -154,9 +155,7 @@ impl PlantLoop {
             prev_v: Vector3::zeros(),
             accel: 0.0,
             disturbance: Vector3::zeros(),
-            reengage: cfg
-                .link_cut
-                .map(|c| (c.reengage_at, c.reengage_at + c.reengage_for)),
+            presses: cfg.presses(),
             force_in: node.subscriber(&streams::HAPTIC_FORCE)?,
             cmd_in: node.subscriber(&streams::UAV_CMD)?,
             haptic_out: node.publisher(&streams::HAPTIC_STATE)?,
@@ -278,8 +277,8 @@ impl PlantLoop {
         let q = self.phantom.encoder_position();
         let rel = t - self.t0;
         // The scripted operator presses the device's first button to
-        // re-engage after a link cut (`[link_cut]`), as in the simulator.
-        let buttons = u32::from(self.reengage.is_some_and(|(a, b)| (a..b).contains(&rel)));
+        // re-engage (`[link_cut]`, `[reengage]`), as in the simulator.
+        let buttons = u32::from(self.presses.pressed(rel));
         let _ = self.haptic_out.publish(
             t_ns,
             HapticState {

@@ -10,7 +10,7 @@
 
 use teleop_control::watchdog::LinkWatchdog;
 use teleop_topics::{
-    DownSample, Publisher, Subscriber, UavEstimateSample, VP_MAX_PACKETS, VpInputs, VpState, Wake,
+    DownSample, Publisher, Subscriber, UavEstimateSample, VP_MAX_PACKETS, VpInputs, VpState,
 };
 
 use super::nanos;
@@ -45,8 +45,6 @@ pub struct VpPorts {
     pub state_out: Publisher<VpState>,
     /// The inputs of each tick (`vp/inputs`).
     pub inputs_out: Publisher<VpInputs>,
-    /// Wakes the recorder after each state.
-    pub wake: Wake,
 }
 
 /// The virtual-environment loop.
@@ -54,6 +52,7 @@ pub struct VpLoop {
     ports: VpPorts,
     core: VpCore,
     t0: f64,
+    start_held: bool,
     packets: [UpPacket; VP_MAX_PACKETS],
     sent: u64,
 }
@@ -69,6 +68,7 @@ impl VpLoop {
             core: VpCore::new(s, t0)?,
             ports,
             t0,
+            start_held: s.start_held,
             packets: [UpPacket::default(); VP_MAX_PACKETS],
             sent: 0,
         })
@@ -80,6 +80,7 @@ impl VpLoop {
         let mut inputs = VpInputs {
             t,
             t0: self.t0,
+            start_held: u32::from(self.start_held),
             ..Default::default()
         };
         if let Some(e) = &estimate {
@@ -117,7 +118,11 @@ impl VpLoop {
             }
         }
         let _ = self.ports.state_out.publish(nanos(t), out.state);
-        let _ = self.ports.wake.notify();
+    }
+
+    /// It started in its hold state, awaiting the operator's re-engage.
+    pub fn start_held(&self) -> bool {
+        self.start_held
     }
 
     /// The counts so far.

@@ -9,6 +9,12 @@
 //! The order of operations is the simulator's slave tick: receptions
 //! through the sequence gate, the link watchdog (hold, land, deliberate
 //! re-engage), the virtual point (4.25)-(4.28), the feedback `y` (4.35).
+//!
+//! A slave started at any time but the run's scheduled start (a restart)
+//! begins in its hold state, exactly as after a link loss: the virtual
+//! point is placed where the vehicle's first fresh estimate puts it and
+//! stays there (motors idle if the vehicle is on the ground), and only a
+//! packet with the operator's re-engage flag makes it follow `q(k)`.
 
 use nalgebra::Vector3;
 use teleop_control::pspm::SequenceGate;
@@ -24,6 +30,12 @@ use super::{arr, due_sends, nanos, secs, v3};
 /// An estimate older than this is no estimate: the virtual point stops
 /// (the slave's safe state) until a fresh one arrives \[s\].
 pub const ESTIMATE_TIMEOUT: f64 = 0.5;
+
+/// A vehicle this close above the ground (or below it) when the virtual
+/// point is placed in the hold state is on the ground: its motors stay
+/// idle until the operator re-engages \[m\] (3 cm: the simulator's
+/// touch-down margin).
+pub const ON_GROUND: f64 = 0.03;
 
 /// A `q(k)` packet as the virtual point uses it (decoded and checked by
 /// the link's receiver).
@@ -56,10 +68,14 @@ pub struct VpSettings {
     pub landing_speed: f64,
     /// Ground altitude `z` (NED) \[m\].
     pub ground_z: f64,
+    /// Start in the hold state, awaiting the operator's re-engage: any
+    /// start but the run's scheduled one (see the module documentation).
+    pub start_held: bool,
 }
 
 impl VpSettings {
-    /// The settings of a run's scenario `s`.
+    /// The settings of a run's scenario `s`, starting engaged (the run's
+    /// scheduled start; set [`start_held`](Self::start_held) otherwise).
     pub fn of(s: &teleop_sim::scenario::uav::teleop::Config) -> Self {
         Self {
             virtual_point: s.virtual_point,
@@ -69,6 +85,7 @@ impl VpSettings {
             send_period: s.link.slave_to_master.send_period,
             landing_speed: s.checks.landing_speed,
             ground_z: s.quadrotor.ground_z,
+            start_held: false,
         }
     }
 }
@@ -112,6 +129,7 @@ pub struct VpCore {
     out: VpOutput,
     desired: DesiredTrajectory,
     landing_z: Option<f64>,
+    placed: bool,
     state: LinkState,
     feedback: Vector3<f64>,
     estimate: Option<(f64, Vector3<f64>, Vector3<f64>)>,
@@ -123,9 +141,15 @@ impl VpCore {
     pub fn new(s: &VpSettings, t0: f64) -> Result<Self, teleop_control::ParamError> {
         let vp = VirtualPoint::new(s.virtual_point, s.start)?;
         let out = *vp.output();
+        let (watchdog, state) = if s.start_held {
+            let w = LinkWatchdog::awaiting_reengage(s.watchdog, t0)?;
+            (w, LinkState::AwaitingReengage)
+        } else {
+            (LinkWatchdog::new(s.watchdog, t0)?, LinkState::Engaged)
+        };
         Ok(Self {
             gate: SequenceGate::new(),
-            watchdog: LinkWatchdog::new(s.watchdog, t0)?,
+            watchdog,
             timer: SendTimer::from_secs(s.send_period)?.with_phase(nanos(t0)),
             vp,
             dt: s.period,
@@ -136,7 +160,8 @@ impl VpCore {
             out,
             desired: DesiredTrajectory::hold(s.start),
             landing_z: None,
-            state: LinkState::Engaged,
+            placed: false,
+            state,
             feedback: Vector3::zeros(),
             estimate: None,
             counts: VpCoreCounts::default(),
@@ -171,6 +196,12 @@ impl VpCore {
         if fresh.is_none() && self.estimate.is_some() {
             // Stale (the flight loop stopped publishing): safe state.
             self.counts.bad_inputs += 1;
+        }
+        match fresh {
+            Some((_, p, _)) if !self.placed => self.place(state, p),
+            Some(_) => {}
+            // No estimate: no trajectory the flight loop could trust.
+            None => self.placed = false,
         }
         match state {
             LinkState::Engaged if fresh.is_some() => {
@@ -224,6 +255,25 @@ impl VpCore {
         }
     }
 
+    /// Put the virtual point at the vehicle's estimated position `p` (the
+    /// first fresh estimate since none was): stopped there unless the link
+    /// is engaged, and, in the hold state, on the ground the motors stay
+    /// idle (the landed target) until the operator re-engages.
+    /// A vehicle inside an obstacle's floor sphere cannot be placed: the
+    /// point stays unplaced and the flight loop holds the vehicle.
+    fn place(&mut self, state: LinkState, p: Vector3<f64>) {
+        if self.vp.reset(p).is_err() {
+            return;
+        }
+        self.vp.stop();
+        self.out = *self.vp.output();
+        self.desired = DesiredTrajectory::hold(p);
+        self.placed = true;
+        if state != LinkState::Engaged && p.z >= self.ground_z - ON_GROUND {
+            self.landing_z = Some(self.ground_z);
+        }
+    }
+
     fn land(&mut self) {
         self.vp.halt();
         let z = self.landing_z.get_or_insert(self.desired.x.z);
@@ -251,6 +301,7 @@ impl VpCore {
             feedback: arr(&self.feedback),
             link_state: link_state_code(self.state) as u32,
             landed: u32::from(self.landing_z.is_some_and(|z| z >= self.ground_z)),
+            placed: u32::from(self.placed),
             up_received: self.counts.received,
             up_accepted: self.counts.accepted,
             up_rejected: self.counts.rejected,
@@ -333,5 +384,88 @@ mod tests {
             stopping < 0.2 * moving,
             "stopped {stopping} m/s vs following {moving} m/s"
         );
+    }
+
+    /// A slave over a vehicle at `at` (away from the start, as one the
+    /// failsafe flew on; clear of the obstacle's field), the master pushing
+    /// 3 cm east in every packet, re-engage flagged from tick `press` on:
+    /// each tick's state.
+    fn restart(start_held: bool, at: [f64; 3], press: u64) -> Vec<VpState> {
+        let cfg = load_config(TELEOP, None).unwrap();
+        let s = VpSettings {
+            start_held,
+            ..VpSettings::of(&cfg)
+        };
+        let mut core = VpCore::new(&s, 0.0).unwrap();
+        (1..=300u64)
+            .map(|k| {
+                let t = k as f64 * cfg.loops.virtual_point;
+                // No estimate in the first 20 ticks (the flight loop has
+                // no frame yet), then one each tick.
+                let e = (k > 20).then(|| UavEstimateSample {
+                    header: Header {
+                        seq: k,
+                        t_ns: nanos(t),
+                    },
+                    position: at,
+                    valid: 1,
+                    ..Default::default()
+                });
+                let packet = UpPacket {
+                    seq: 1000 + k,
+                    origin_t_ns: nanos(t),
+                    sample: [0.0, 0.03, 0.0],
+                    flags: if k >= press { flags::REENGAGE } else { 0 },
+                };
+                core.tick(t, e.as_ref(), &[packet]).state
+            })
+            .collect()
+    }
+
+    /// Started held, the slave publishes no placed trajectory before the
+    /// first estimate, then holds the vehicle where it is (the virtual
+    /// point at the estimate, not at the configured start, at rest) while
+    /// the master pushes, and follows only from the operator's re-engage
+    /// on; started engaged (the run's scheduled start) the same push moves
+    /// it at once: the check fails on a slave that engages at once.
+    #[test]
+    fn a_slave_started_held_waits_for_the_operators_reengage() {
+        let at = [0.0, -3.0, -1.0];
+        let held = restart(true, at, 200);
+        assert!(held[..20].iter().all(|s| s.placed == 0), "{:?}", held[0]);
+        for s in &held[20..199] {
+            assert_eq!(s.placed, 1);
+            assert_eq!(s.link_state, 3, "{s:?}");
+            assert!((v3(&s.p) - v3(&at)).norm() < 1e-9, "{:?}", s.p);
+            assert!(v3(&s.p_dot).norm() < 1e-9 && v3(&s.v).norm() < 1e-9);
+        }
+        let after = &held[299];
+        assert_eq!(after.link_state, 0);
+        assert!(
+            after.p_dot[1] > 0.1,
+            "not following after the press: {after:?}"
+        );
+        let engaged = restart(false, at, u64::MAX);
+        assert!(
+            engaged[150].p_dot[1] > 0.1,
+            "the scheduled start follows at once: {:?}",
+            engaged[150]
+        );
+    }
+
+    /// Started held with the vehicle on the ground (the failsafe landed
+    /// it): the motors stay idle (`landed`) until the operator re-engages.
+    #[test]
+    fn a_slave_started_held_over_a_landed_vehicle_keeps_its_motors_idle() {
+        let ground = [0.0, -3.0, 0.0];
+        let held = restart(true, ground, 200);
+        assert!(
+            held[25..199].iter().all(|s| s.landed == 1),
+            "{:?}",
+            held[25]
+        );
+        assert_eq!(held[299].landed, 0);
+        let airborne = restart(true, [0.0, -3.0, -1.0], 200);
+        assert!(airborne[25..199].iter().all(|s| s.landed == 0));
     }
 }

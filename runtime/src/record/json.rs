@@ -241,12 +241,14 @@ json_message!(
         feedback,
         link_state,
         landed,
+        placed,
         up_received,
         up_accepted,
         up_rejected,
         bad_inputs,
         origin_t_ns,
-    ]
+    ],
+    skip[reserved]
 );
 
 json_message!(
@@ -266,8 +268,8 @@ json_message!(
         estimate_read,
         estimate_valid,
         n_packets,
-    ],
-    skip[reserved]
+        start_held,
+    ]
 );
 
 json_message!(
@@ -304,7 +306,9 @@ json_message!(
         mocap_end,
         desired_read,
         desired_landed,
-    ]
+        desired_placed,
+    ],
+    skip[reserved]
 );
 
 json_message!(

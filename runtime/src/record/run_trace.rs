@@ -7,7 +7,7 @@
 
 use teleop_sim::scenario::uav::teleop::{COLUMNS, Config, Tally, report};
 use teleop_sim::trace::Trace;
-use teleop_topics::{UavTruth, VpState};
+use teleop_topics::UavTruth;
 
 use super::foxglove::{
     FRAME_TRANSFORMS, SCENE_UPDATE, frame_transforms_schema, scene_update_schema,
@@ -70,22 +70,23 @@ impl RunTrace {
         sink.write_json(ch, seq, t_ns, &self.buf)
     }
 
-    /// One trace row (`row`, columns of [`COLUMNS`]) logged at `t_ns`, and
-    /// the 3-D view then (every 20 ms) from the UAV's `truth` and the
-    /// virtual point's state `vp`.
+    /// One trace row (`row`, columns of [`COLUMNS`]; NaN, written
+    /// `null`, for a silent stream's) logged at `t_ns`, and the 3-D view
+    /// then (every 20 ms) from the UAV's `truth` and the virtual point's
+    /// position `p` (none while the plant is silent; the virtual point
+    /// left out while `p` is NaN).
     pub fn write_row(
         &mut self,
         sink: &mut TopicSink,
         t_ns: u64,
         row: &[f64],
-        truth: &UavTruth,
-        vp: &VpState,
+        truth: Option<&UavTruth>,
+        p: [f64; 3],
     ) -> Result<(), McapError> {
         write_row(&self.names, row, &mut self.buf);
         self.put(sink, 0, t_ns)?;
         let Some(Frame { tf, scene }) =
-            self.view
-                .uav_pose(t_ns, truth.position, truth.quaternion, vp.p)
+            truth.and_then(|u| self.view.uav_pose(t_ns, u.position, u.quaternion, p))
         else {
             return Ok(());
         };

@@ -134,7 +134,9 @@ impl View {
 
     /// A UAV sample at `t_ns`: truth position `x` (NED) and attitude
     /// `q_wxyz` (body to NED), virtual point `p` (NED). Written if 20 ms
-    /// passed since the last one.
+    /// passed since the last one and `x` is finite; the virtual point's
+    /// transform is left out while `p` is not (a silent slave), so the
+    /// 3-D view keeps it where it was last seen.
     pub fn uav_pose(
         &mut self,
         t_ns: u64,
@@ -142,7 +144,7 @@ impl View {
         q_wxyz: [f64; 4],
         p: [f64; 3],
     ) -> Option<Frame> {
-        if !self.due(t_ns) {
+        if !x.iter().all(|v| v.is_finite()) || !self.due(t_ns) {
             return None;
         }
         let [w, qx, qy, qz] = q_wxyz;
@@ -152,11 +154,14 @@ impl View {
         } else {
             IDENTITY
         };
-        let tf = serde_json::json!({"transforms": [
+        let mut transforms = vec![
             transform(t_ns, "world", "ned", [0.0; 3], NED_IN_WORLD),
             transform(t_ns, "ned", "uav", x, q),
-            transform(t_ns, "ned", "virtual_point", p, IDENTITY),
-        ]});
+        ];
+        if p.iter().all(|v| v.is_finite()) {
+            transforms.push(transform(t_ns, "ned", "virtual_point", p, IDENTITY));
+        }
+        let tf = serde_json::json!({ "transforms": transforms });
         let mut scene = None;
         if self.static_due(t_ns)
             && let Kind::Uav(obstacles) = &self.kind

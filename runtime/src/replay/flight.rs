@@ -1,7 +1,7 @@
 //! The flight loop replayed: `flight/inputs` through [`FlightCore`],
 //! compared on `uav/estimate` (which carries the command).
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Rotation3};
 use teleop_topics::{FLIGHT_MAX_FRAMES, Header, UavEstimateSample, VpState, mocap_end, streams};
 
 use super::json_tokens::Fields;
@@ -63,6 +63,7 @@ impl Replayed for FlightReplay {
                 a: f.f64s("desired", 6)?,
                 j: f.f64s("desired", 9)?,
                 landed: f.u32("desired_landed")?,
+                placed: f.u32("desired_placed")?,
                 origin_t_ns: f.u64("desired_origin_t_ns")?,
                 ..Default::default()
             })
@@ -81,14 +82,9 @@ impl Replayed for FlightReplay {
 
     fn build(cfg: &RunConfig, first: &FlightInput) -> Result<Self, String> {
         let s = &cfg.scenario;
-        FlightCore::new(
-            s.backstepping,
-            s.estimator,
-            Vector3::from(s.start),
-            first.t0,
-        )
-        .map(Self)
-        .map_err(|e| e.to_string())
+        FlightCore::new(s.backstepping, s.estimator, first.t0)
+            .map(Self)
+            .map_err(|e| e.to_string())
     }
 
     fn step(&mut self, seq: u64, i: &FlightInput) -> Vec<u8> {

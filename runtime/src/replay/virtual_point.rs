@@ -13,6 +13,7 @@ use crate::record::json::JsonMessage;
 pub struct VpInput {
     t: f64,
     t0: f64,
+    start_held: bool,
     estimate: Option<UavEstimateSample>,
     packets: [UpPacket; VP_MAX_PACKETS],
     n: usize,
@@ -59,6 +60,7 @@ impl Replayed for VpReplay {
         Some(VpInput {
             t: f.f64("t")?,
             t0: f.f64("t0")?,
+            start_held: f.u32("start_held")? != 0,
             estimate,
             packets,
             n,
@@ -66,7 +68,11 @@ impl Replayed for VpReplay {
     }
 
     fn build(cfg: &RunConfig, first: &VpInput) -> Result<Self, String> {
-        VpCore::new(&VpSettings::of(&cfg.scenario), first.t0)
+        let s = VpSettings {
+            start_held: first.start_held,
+            ..VpSettings::of(&cfg.scenario)
+        };
+        VpCore::new(&s, first.t0)
             .map(Self)
             .map_err(|e| e.to_string())
     }

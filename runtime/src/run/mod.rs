@@ -9,6 +9,7 @@ pub mod recorder;
 pub mod report;
 pub mod roles;
 pub mod signals;
+pub mod silence;
 pub mod thread;
 
 use std::collections::BTreeMap;
@@ -161,6 +162,18 @@ pub struct RunResult {
 }
 
 type Handle<S> = JoinHandle<Result<LoopOutcome<S>, LoopFailure>>;
+
+/// Whether a slave starting with `role` and `start_at` begins in its hold
+/// state, awaiting the operator's deliberate re-engage (device button 1),
+/// exactly as after a link loss. A slave moves the vehicle at once only at
+/// the run's scheduled start, which it knows from `--role all` (the loops
+/// of one process start together) or from `--start-at` (the processes of
+/// one run share it, and it must lie ahead). Every other start, a slave
+/// restarted by hand or by systemd's `Restart=` among them, holds: it
+/// cannot tell a restart from a first start, so it takes the safe side.
+pub fn slave_starts_held(role: Role, start_at: Option<f64>) -> bool {
+    role != Role::All && start_at.is_none()
+}
 
 fn settings(cfg: &RunConfig, t: &ThreadSpec) -> RtSettings {
     RtSettings {
@@ -344,7 +357,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
                 &th.virtual_point,
                 lp.virtual_point,
                 0,
-                roles::virtual_point(cfg.clone()),
+                roles::virtual_point(cfg.clone(), slave_starts_held(role, opts.start_at)),
             )
         })
         .transpose()?;
@@ -366,6 +379,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
             spawn_recorder(
                 cfg.clone(),
                 (role == Role::All || opts.start_at.is_some()).then_some(start_ns),
+                end_ns,
                 &recorder_stop,
                 sink,
             )
@@ -447,6 +461,7 @@ fn run_metadata(opts: &RunOptions) -> BTreeMap<String, String> {
 fn spawn_recorder(
     cfg: Arc<RunConfig>,
     origin: Option<u64>,
+    end: u64,
     stop: &Arc<AtomicBool>,
     sink: Option<TopicSink>,
 ) -> Result<JoinHandle<Result<Recording, String>>, RunError> {
@@ -456,7 +471,7 @@ fn spawn_recorder(
         .spawn(move || {
             let node = open_node(&cfg.rt.rt.namespace, "recorder")
                 .map_err(|e| format!("recorder: {e}"))?;
-            recorder::record(&node, &cfg.scenario, origin, &stop, sink)
+            recorder::record(&node, &cfg.scenario, origin, end, &stop, sink)
         })
         .map_err(RunError::Spawn)
 }

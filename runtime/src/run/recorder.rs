@@ -1,14 +1,20 @@
 //! The recorder: one more iceoryx2 subscriber, never code inside a loop.
-//! It sleeps on the `vp/state` wake-up event (100 Hz), then drains the
-//! streams and appends one trace row with the simulator's columns, so the
-//! run is reported exactly as `teleop sim` reports it. It keeps the few
-//! figures the report needs over every sample it sees (minimum margins
-//! and clearances) and the loops' last `diag/loops` samples.
+//! It samples every stream on its own schedule, so it never goes blind
+//! when a process dies: an absolute-deadline timer at the trace period
+//! (`run.record_period`, 10 ms) on a normal-priority thread (not a
+//! real-time loop: a late wake-up delays a row, a missed one is skipped
+//! and counted). Each tick it drains every stream (every sample to the
+//! MCAP sink and into the tallies: minimum margins and clearances, the
+//! loops' last `diag/loops` samples) and appends one trace row with the
+//! simulator's columns from the newest sample of each stream. A stream
+//! with no new sample for [`silent_after`] is silent: its columns are NaN
+//! in that row and the span is kept ([`Silence`]); the report names the
+//! spans a check could not see. The plant's `uav/truth` keeps the UAV's
+//! columns flowing while the slave is dead.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 use nalgebra::Vector3;
 use teleop_control::master::HapticMaster;
@@ -20,7 +26,9 @@ use teleop_topics::{
     UavEstimateSample, UavTruth, VpInputs, VpState, streams,
 };
 
-use crate::loops::{secs, v3};
+use super::silence::{Silence, StreamWatch, silent_after};
+use crate::executor::{Clock, MonotonicClock, Periodic};
+use crate::loops::{nanos, secs, v3};
 use crate::record::json::JsonMessage;
 use crate::record::run_trace::RunTrace;
 use crate::record::sink::TopicSink;
@@ -28,6 +36,14 @@ use crate::record::sink::TopicSink;
 /// Master states and device states kept to pair them for the storage
 /// check (the master's state names the device reading it used).
 const PAIRING: usize = 16;
+
+/// The trace begins once every stream of its columns has been heard, or
+/// this long after its origin at the latest (a stream that never comes is
+/// then silent from the start) \[s\].
+const START_GRACE: f64 = 1.0;
+
+/// The streams whose columns make the trace, in [`Watches`] order.
+const TRACED: usize = 4;
 
 /// What the recorder hands back.
 #[derive(Debug, Clone)]
@@ -49,6 +65,11 @@ pub struct Recording {
     pub restarts: u64,
     /// Rows written.
     pub rows: u64,
+    /// Trace periods the recorder woke too late for (skipped, no row).
+    pub missed_rows: u64,
+    /// The spans in which a stream was silent (its columns NaN), in
+    /// stream order.
+    pub silences: Vec<Silence>,
     /// Why the MCAP file ended early (names the file), if it did.
     pub mcap_error: Option<String>,
 }
@@ -63,7 +84,6 @@ struct Ports {
     estimate: teleop_topics::Subscriber<UavEstimateSample>,
     flight_inputs: teleop_topics::Subscriber<FlightInputs>,
     diag: teleop_topics::Subscriber<LoopDiag>,
-    wake: teleop_topics::WakeListener,
 }
 
 fn open(node: &Node) -> Result<Ports, OpenError> {
@@ -77,12 +97,13 @@ fn open(node: &Node) -> Result<Ports, OpenError> {
         estimate: node.subscriber(&streams::UAV_ESTIMATE)?,
         flight_inputs: node.subscriber(&streams::FLIGHT_INPUTS)?,
         diag: node.subscriber(&streams::DIAG_LOOPS)?,
-        wake: node.wake_listener(streams::VP_STATE.name)?,
     })
 }
 
 /// Record until `stop` is set, then drain once more. `t_origin_ns` is the
-/// trace's time zero (the run's start; `None`: the first sample's time).
+/// trace's time zero (the run's start; `None`: the first sample's time),
+/// `t_end_ns` the run's end: no row after it (the samples of the loops'
+/// last moments still go to the sink).
 /// Every drained sample also goes to `sink` (an MCAP file) if given; a
 /// write error there ends the file (never the loops, nor the trace and
 /// report, which are in memory) and is kept in [`Recording::mcap_error`]
@@ -91,6 +112,7 @@ pub fn record(
     node: &Node,
     cfg: &Config,
     t_origin_ns: Option<u64>,
+    t_end_ns: u64,
     stop: &Arc<AtomicBool>,
     sink: Option<TopicSink>,
 ) -> Result<Recording, String> {
@@ -108,10 +130,16 @@ pub fn record(
         Some(Err(e)) => (None, Some(format!("recorder: {e}"))),
         None => (None, None),
     };
+    let clock = MonotonicClock::new();
+    let period_ns = nanos(cfg.run.record_period).max(1);
+    let first = t_origin_ns.map_or_else(|| clock.now(), |o| o.max(clock.now()));
+    let mut timer = Periodic::with_start(clock, period_ns, first)
+        .map_err(|e| format!("recorder: run.record_period: {e}"))?;
     let mut r = Recorder {
         cfg,
         e0,
         origin: t_origin_ns,
+        end: t_end_ns,
         trace: Trace::new(COLUMNS),
         tally: Tally {
             min_passivity_margin: f64::INFINITY,
@@ -123,23 +151,26 @@ pub fn record(
         haptic: Vec::with_capacity(PAIRING),
         masters: Vec::with_capacity(PAIRING),
         truth: None,
+        vp: None,
         storage_margin: 0.0,
         diag: BTreeMap::new(),
-        rows: 0,
+        watches: Watches::new(cfg),
+        began: false,
+        kept_rows: 0,
         sink,
         run_trace,
         mcap_error: begin_error,
     };
     loop {
         let stopping = stop.load(Ordering::Relaxed);
-        // Blocks in the kernel; the timeout only bounds how long a stop
-        // takes to be seen when no loop is publishing.
-        let _ = p.wake.wait(Duration::from_millis(200));
+        timer.wait_next();
         r.drain(&mut p);
+        r.row(timer.clock().now());
         if stopping {
             break;
         }
     }
+    let missed_rows = timer.stats().missed;
     let gaps = BTreeMap::from([
         (streams::HAPTIC_STATE.name, p.haptic.stats().gaps),
         (streams::MASTER_STATE.name, p.master.stats().gaps),
@@ -167,24 +198,57 @@ pub fn record(
     {
         r.mcap_error.get_or_insert(format!("recorder: {e}"));
     }
-    Ok(r.finish(gaps, out_of_order, restarts))
+    Ok(r.finish(gaps, out_of_order, restarts, missed_rows))
 }
 
 struct Recorder<'a> {
     cfg: &'a Config,
     e0: f64,
     origin: Option<u64>,
+    end: u64,
     trace: Trace,
     tally: Tally,
     haptic: Vec<HapticState>,
     masters: Vec<MasterState>,
     truth: Option<UavTruth>,
+    vp: Option<VpState>,
     storage_margin: f64,
     diag: BTreeMap<String, LoopDiag>,
-    rows: u64,
+    watches: Watches,
+    /// The first row is written.
+    began: bool,
+    /// Rows up to the last one at which a traced stream was live (the
+    /// trace is cut there at the end: nothing ran after it).
+    kept_rows: usize,
     sink: Option<TopicSink>,
     run_trace: Option<RunTrace>,
     mcap_error: Option<String>,
+}
+
+/// The streams the recorder watches for silence: the four whose columns
+/// make the trace, then `uav/estimate` (no column; its silence is the
+/// flight loop's).
+struct Watches([StreamWatch; TRACED + 1]);
+
+impl Watches {
+    const HAPTIC: usize = 0;
+    const MASTER: usize = 1;
+    const TRUTH: usize = 2;
+    const VP: usize = 3;
+    const ESTIMATE: usize = 4;
+
+    fn new(cfg: &Config) -> Self {
+        let w = |name, period| StreamWatch::new(name, silent_after(period, cfg.run.record_period));
+        let l = &cfg.loops;
+        Self([
+            // The plant steps at the servo rate and publishes every step.
+            w(streams::HAPTIC_STATE.name, l.master),
+            w(streams::MASTER_STATE.name, l.master),
+            w(streams::UAV_TRUTH.name, l.master),
+            w(streams::VP_STATE.name, l.virtual_point),
+            w(streams::UAV_ESTIMATE.name, l.backstepping),
+        ])
+    }
 }
 
 fn keep<T>(ring: &mut Vec<T>, v: T) {
@@ -210,9 +274,9 @@ impl Recorder<'_> {
 
     /// The trace row and the 3-D view to the sink (see [`RunTrace`]);
     /// an error is handled as in [`Recorder::log`].
-    fn log_row(&mut self, t_ns: u64, row: &[f64], u: &UavTruth, v: &VpState) {
+    fn log_row(&mut self, t_ns: u64, row: &[f64], u: Option<&UavTruth>, p: [f64; 3]) {
         if let (Some(s), Some(t)) = (&mut self.sink, &mut self.run_trace)
-            && let Err(e) = t.write_row(s, t_ns, row, u, v)
+            && let Err(e) = t.write_row(s, t_ns, row, u, p)
         {
             let msg = format!("recorder: {e}");
             eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
@@ -223,7 +287,7 @@ impl Recorder<'_> {
     fn drain(&mut self, p: &mut Ports) {
         while let Ok(Some(h)) = p.haptic.receive() {
             self.log(&h);
-            self.origin.get_or_insert(h.header.t_ns);
+            self.heard(Watches::HAPTIC, h.header.t_ns);
             self.tally.min_passivity_margin = self
                 .tally
                 .min_passivity_margin
@@ -235,11 +299,14 @@ impl Recorder<'_> {
         }
         while let Ok(Some(m)) = p.master.receive() {
             self.log(&m);
+            self.heard(Watches::MASTER, m.header.t_ns);
             self.pair(&m);
+            self.master_counts(&m);
             keep(&mut self.masters, m);
         }
         while let Ok(Some(u)) = p.truth.receive() {
             self.log(&u);
+            self.heard(Watches::TRUTH, u.header.t_ns);
             let c = clearance(self.cfg, &v3(&u.position));
             self.tally.min_uav_clearance = self.tally.min_uav_clearance.min(c);
             self.truth = Some(u);
@@ -256,13 +323,42 @@ impl Recorder<'_> {
         }
         while let Ok(Some(e)) = p.estimate.receive() {
             self.log(&e);
+            self.heard(Watches::ESTIMATE, e.header.t_ns);
         }
         while let Ok(Some(v)) = p.vp.receive() {
             self.log(&v);
+            self.heard(Watches::VP, v.header.t_ns);
             let c = clearance(self.cfg, &v3(&v.p));
             self.tally.min_vp_clearance = self.tally.min_vp_clearance.min(c);
-            self.row(&v);
+            self.tally.master_to_slave = PacketCounts {
+                received: v.up_received,
+                accepted: v.up_accepted,
+                rejected: v.up_rejected,
+                ..Default::default()
+            };
+            self.vp = Some(v);
         }
+    }
+
+    /// A sample of stream `i` stamped `t_ns`; the first sample of any
+    /// stream is the trace's origin if the run's start is not known.
+    fn heard(&mut self, i: usize, t_ns: u64) {
+        self.origin.get_or_insert(t_ns);
+        self.watches.0[i].heard(t_ns);
+    }
+
+    /// The counts travel in the states themselves: the last one seen is
+    /// the run's.
+    fn master_counts(&mut self, m: &MasterState) {
+        self.tally.pspm_accepted = m.accepted;
+        self.tally.pspm_modulated = m.modulated;
+        self.tally.master_energy_final = m.energy;
+        self.tally.slave_to_master = PacketCounts {
+            accepted: m.accepted,
+            rejected: m.rejected,
+            modulated: m.modulated,
+            ..Default::default()
+        };
     }
 
     /// (4.39) on a master state and the device state it read.
@@ -281,77 +377,88 @@ impl Recorder<'_> {
         self.tally.min_storage_margin = self.tally.min_storage_margin.min(self.storage_margin);
     }
 
-    fn row(&mut self, v: &VpState) {
-        let (Some(h), Some(m), Some(u)) = (self.haptic.last(), self.masters.last(), self.truth)
-        else {
+    /// The row read at `now_ns`: the newest sample of each live stream,
+    /// NaN for the columns of a silent one.
+    fn row(&mut self, now_ns: u64) {
+        let Some(origin) = self.origin.filter(|o| now_ns >= *o && now_ns < self.end) else {
             return;
         };
-        let origin = *self.origin.get_or_insert(v.header.t_ns);
-        let t = secs(v.header.t_ns.saturating_sub(origin));
-        let x = v3(&u.position);
-        let p = v3(&v.p);
-        let q = h.position;
+        let t = secs(now_ns - origin);
+        let w = &self.watches.0;
+        let ready = w[..TRACED].iter().all(StreamWatch::seen) || t >= START_GRACE;
+        if !(self.began || ready) {
+            return;
+        }
+        self.began = true;
+        let mut live = [false; TRACED + 1];
+        for (l, w) in live.iter_mut().zip(self.watches.0.iter_mut()) {
+            *l = w.row(t, now_ns);
+        }
+        let h = self.haptic.last().filter(|_| live[Watches::HAPTIC]);
+        let m = self.masters.last().filter(|_| live[Watches::MASTER]);
+        let u = self.truth.as_ref().filter(|_| live[Watches::TRUTH]);
+        let v = self.vp.as_ref().filter(|_| live[Watches::VP]);
+        let nan3 = [f64::NAN; 3];
+        let q = h.map_or(nan3, |h| h.position);
+        let f = h.map_or(nan3, |h| h.human_force);
+        let tau = m.map_or(nan3, |m| m.tau);
+        let ybar = m.map_or(nan3, |m| m.ybar);
+        let x = u.map_or(nan3, |u| u.position);
+        let xd = u.map_or(nan3, |u| u.velocity);
+        let p = v.map_or(nan3, |v| v.p);
+        let pd = v.map_or(nan3, |v| v.p_dot);
+        let g = v.map_or(nan3, |v| v.gradient);
+        let or_nan = |o: Option<f64>| o.unwrap_or(f64::NAN);
+        let port = or_nan(h.map(|h| h.port_energy));
+        let cfg = self.cfg;
+        let (xv, pv) = (v3(&x), v3(&p));
         let row = [
             t,
             q[0],
             q[1],
             q[2],
-            h.human_force[0],
-            h.human_force[1],
-            h.human_force[2],
-            m.tau[0],
-            m.tau[1],
-            m.tau[2],
-            x.x,
-            x.y,
-            x.z,
-            p.x,
-            p.y,
-            p.z,
-            u.velocity[0],
-            u.velocity[1],
-            u.velocity[2],
-            v.p_dot[0],
-            v.p_dot[1],
-            v.p_dot[2],
-            v.gradient[0],
-            v.gradient[1],
-            v.gradient[2],
-            m.ybar[0],
-            m.ybar[1],
-            m.ybar[2],
-            m.energy,
-            h.port_energy,
-            h.port_energy + self.e0,
-            self.storage_margin,
-            clearance(self.cfg, &p),
-            clearance(self.cfg, &x),
-            (x - p).norm(),
-            -x.z,
-            f64::from(v.link_state),
-            v3(&h.velocity).norm(),
-            u.accel_norm,
+            f[0],
+            f[1],
+            f[2],
+            tau[0],
+            tau[1],
+            tau[2],
+            x[0],
+            x[1],
+            x[2],
+            p[0],
+            p[1],
+            p[2],
+            xd[0],
+            xd[1],
+            xd[2],
+            pd[0],
+            pd[1],
+            pd[2],
+            g[0],
+            g[1],
+            g[2],
+            ybar[0],
+            ybar[1],
+            ybar[2],
+            or_nan(m.map(|m| m.energy)),
+            port,
+            port + self.e0,
+            or_nan((h.is_some() && m.is_some()).then_some(self.storage_margin)),
+            or_nan(v.map(|_| clearance(cfg, &pv))),
+            or_nan(u.map(|_| clearance(cfg, &xv))),
+            (xv - pv).norm(),
+            -x[2],
+            or_nan(v.map(|v| f64::from(v.link_state))),
+            or_nan(h.map(|h| v3(&h.velocity).norm())),
+            or_nan(u.map(|u| u.accel_norm)),
         ];
         self.trace.push(&row);
-        self.rows += 1;
-        // The counts travel in the states themselves: the last one seen
-        // is the run's.
-        self.tally.pspm_accepted = m.accepted;
-        self.tally.pspm_modulated = m.modulated;
-        self.tally.master_energy_final = m.energy;
-        self.tally.master_to_slave = PacketCounts {
-            received: v.up_received,
-            accepted: v.up_accepted,
-            rejected: v.up_rejected,
-            ..Default::default()
-        };
-        self.tally.slave_to_master = PacketCounts {
-            accepted: m.accepted,
-            rejected: m.rejected,
-            modulated: m.modulated,
-            ..Default::default()
-        };
-        self.log_row(v.header.t_ns, &row, &u, v);
+        if live[..TRACED].iter().any(|l| *l) {
+            self.kept_rows = self.trace.len();
+        }
+        let truth = u.copied();
+        self.log_row(now_ns, &row, truth.as_ref(), p);
     }
 
     fn finish(
@@ -359,6 +466,7 @@ impl Recorder<'_> {
         gaps: BTreeMap<&'static str, u64>,
         out_of_order: u64,
         restarts: u64,
+        missed_rows: u64,
     ) -> Recording {
         for v in [
             &mut self.tally.min_passivity_margin,
@@ -368,6 +476,21 @@ impl Recorder<'_> {
                 *v = f64::NAN;
             }
         }
+        // Rows after every traced stream fell silent for good show a run
+        // that is over (the other processes ended first): cut them.
+        self.trace.truncate(self.kept_rows);
+        let end = self
+            .trace
+            .column("t")
+            .and_then(|t| t.last().copied())
+            .unwrap_or(0.0);
+        let silences = self
+            .watches
+            .0
+            .iter()
+            .flat_map(|w| w.silences(end))
+            .filter(|s| s.to > s.from)
+            .collect();
         Recording {
             trace: self.trace,
             tally: self.tally,
@@ -375,7 +498,9 @@ impl Recorder<'_> {
             gaps,
             out_of_order,
             restarts,
-            rows: self.rows,
+            rows: self.kept_rows as u64,
+            missed_rows,
+            silences,
             mcap_error: self.mcap_error,
         }
     }

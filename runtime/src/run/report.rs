@@ -71,6 +71,14 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
     );
     let s = &mut o.summary;
     s.figure("recorder_rows", rec.rows as f64);
+    s.figure("recorder_missed_rows", rec.missed_rows as f64);
+    s.figure("recorder_silences", rec.silences.len() as f64);
+    for (stream, secs) in silent_seconds(rec) {
+        s.figure(
+            &format!("recorder_silent_s_{}", stream.replace('/', "_")),
+            secs,
+        );
+    }
     s.figure("recorder_out_of_order", rec.out_of_order as f64);
     s.figure("recorder_stream_restarts", rec.restarts as f64);
     for (k, v) in &rec.gaps {
@@ -95,6 +103,7 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
     if let Some(f) = &r.flight {
         s.figure("flight_blind_ticks", f.counts.blind_ticks as f64);
         s.figure("flight_bad_desired", f.counts.bad_desired as f64);
+        s.figure("flight_lost_ticks", f.counts.lost_ticks as f64);
     }
     for l in &r.loops {
         let st = &l.report.stats;
@@ -109,6 +118,17 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
         );
     }
     Some(o)
+}
+
+/// Seconds of the trace each stream that fell silent was silent for.
+fn silent_seconds(
+    rec: &super::recorder::Recording,
+) -> std::collections::BTreeMap<&'static str, f64> {
+    let mut by = std::collections::BTreeMap::new();
+    for x in &rec.silences {
+        *by.entry(x.stream).or_insert(0.0) += x.to - x.from;
+    }
+    by
 }
 
 /// The real-time settings that were refused, one line each.
@@ -232,14 +252,28 @@ pub fn write(
     if let Some(rec) = &r.recording {
         let _ = writeln!(
             md,
-            "\nRecorder: {} rows (one per virtual-point tick); samples it did not keep per stream (it takes the newest of each 1 kHz stream at 100 Hz, so about 9 in 10 by design; the loops are unaffected): {}.",
+            "\nRecorder: {} rows (one per trace period, on its own timer; {} periods missed); samples it did not keep per stream (it takes the newest of each 1 kHz stream at 100 Hz, so about 9 in 10 by design; the loops are unaffected): {}.",
             rec.rows,
+            rec.missed_rows,
             rec.gaps
                 .iter()
                 .map(|(k, v)| format!("{k} {v}"))
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        if rec.silences.is_empty() {
+            let _ = writeln!(md, "\nNo stream fell silent.");
+        } else {
+            let _ = writeln!(
+                md,
+                "\nSilent streams (no new sample for {} of their periods and {} trace periods; their columns are NaN there, and the checks name the spans they could not see):\n",
+                super::silence::SILENT_PERIODS,
+                super::silence::SILENT_ROWS
+            );
+            for x in &rec.silences {
+                let _ = writeln!(md, "- `{}`: {:.2}-{:.2} s", x.stream, x.from, x.to);
+            }
+        }
     }
     if let Some(rec) = &r.recording
         && !rec.diag.is_empty()
@@ -350,6 +384,7 @@ fn loops_json(r: &RunResult) -> String {
             serde_json::json!({
                 "received": c.received, "accepted": c.accepted, "rejected": c.rejected,
                 "bad_inputs": c.bad_inputs, "sent": c.sent, "watchdog_trips": v.trips,
+                "start_held": v.start_held,
                 "frames": receiver(&v.link),
             }),
         );
@@ -360,7 +395,8 @@ fn loops_json(r: &RunResult) -> String {
             "flight".into(),
             serde_json::json!({
                 "frames": c.frames, "bad_frames": c.bad_frames, "blind_ticks": c.blind_ticks,
-                "bad_desired": c.bad_desired, "saturated": c.saturated,
+                "bad_desired": c.bad_desired, "lost_ticks": c.lost_ticks,
+                "saturated": c.saturated,
                 "write_errors": c.write_errors, "estimator_rejected": f.estimator_rejected,
             }),
         );

@@ -3,7 +3,6 @@
 
 use std::sync::Arc;
 
-use nalgebra::Vector3;
 use teleop_drivers::lifecycle::Lifecycle;
 use teleop_link::wire::{Direction, SampleKind};
 use teleop_topics::{Node, streams};
@@ -132,6 +131,8 @@ pub struct VpSummary {
     pub link: ReceiverCounts,
     /// Watchdog trips.
     pub trips: u64,
+    /// It started in its hold state, awaiting the operator's re-engage.
+    pub start_held: bool,
 }
 
 impl RtLoop for VpLoop {
@@ -145,12 +146,17 @@ impl RtLoop for VpLoop {
             counts: self.counts(),
             link: self.link(),
             trips: self.watchdog().trips(),
+            start_held: self.start_held(),
         }
     }
 }
 
-/// Build the virtual-environment loop.
-pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<VpLoop, String> {
+/// Build the virtual-environment loop; `start_held`: it starts in its
+/// hold state, awaiting the operator's re-engage (see [`super::slave_starts_held`]).
+pub fn virtual_point(
+    cfg: Arc<RunConfig>,
+    start_held: bool,
+) -> impl FnOnce(&Node, f64) -> Result<VpLoop, String> {
     move |node, t0| {
         let ports = VpPorts {
             up: LinkReceiver::new(
@@ -171,11 +177,12 @@ pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<V
             inputs_out: node
                 .publisher(&streams::VP_INPUTS)
                 .map_err(e("virtual point"))?,
-            wake: node
-                .wake(streams::VP_STATE.name)
-                .map_err(e("virtual point"))?,
         };
-        VpLoop::new(&VpSettings::of(&cfg.scenario), ports, t0).map_err(e("virtual point"))
+        let settings = VpSettings {
+            start_held,
+            ..VpSettings::of(&cfg.scenario)
+        };
+        VpLoop::new(&settings, ports, t0).map_err(e("virtual point"))
     }
 }
 
@@ -239,7 +246,6 @@ pub fn flight(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<Flight, 
                     .publisher(&streams::FLIGHT_INPUTS)
                     .map_err(e("flight"))?,
             },
-            Vector3::from(s.start),
             t0,
         )
         .map_err(e("flight"))

@@ -346,3 +346,107 @@ pub fn python_with(modules: &[(&str, &str)]) -> &'static str {
             .to_string()
     })
 }
+
+/// `teleop run --role ROLE` in iceoryx2 namespace `ns` with `config`, its
+/// report in `dir/ROLE`, for `duration`; `at`: `--start-at` (the run's
+/// scheduled start, shared by its processes).
+pub fn start_role(
+    role: &str,
+    ns: &str,
+    dir: &Path,
+    config: &Path,
+    duration: &str,
+    at: Option<f64>,
+) -> Child {
+    let mut c = std::process::Command::new(teleop());
+    c.args([
+        "run",
+        "--role",
+        role,
+        "--namespace",
+        ns,
+        "--duration",
+        duration,
+    ])
+    .arg("--config")
+    .arg(config)
+    .arg("--out")
+    .arg(dir.join(role));
+    if let Some(at) = at {
+        c.arg("--start-at").arg(format!("{at:.3}"));
+    }
+    c.stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Now on `CLOCK_REALTIME`, Unix seconds (what `--start-at` takes).
+pub fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+}
+
+/// Sleep until Unix time `at` (at once if it passed).
+pub fn sleep_until(at: f64) {
+    let left = at - unix_now();
+    if left > 0.0 {
+        std::thread::sleep(Duration::from_secs_f64(left));
+    }
+}
+
+/// A `trace.csv` (header `name [unit]`) as its columns by name.
+pub struct Csv(std::collections::BTreeMap<String, Vec<f64>>);
+
+impl Csv {
+    /// Read `path`.
+    pub fn read(path: &Path) -> Self {
+        let text =
+            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut lines = text.lines();
+        let names: Vec<String> = lines
+            .next()
+            .unwrap_or_default()
+            .split(',')
+            .map(|h| h.split(" [").next().unwrap_or(h).to_owned())
+            .collect();
+        let mut cols = vec![Vec::new(); names.len()];
+        for line in lines {
+            for (c, v) in cols.iter_mut().zip(line.split(',')) {
+                c.push(v.parse::<f64>().unwrap_or(f64::NAN));
+            }
+        }
+        Self(names.into_iter().zip(cols).collect())
+    }
+
+    /// Column `name`.
+    pub fn col(&self, name: &str) -> &[f64] {
+        self.0
+            .get(name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    }
+
+    /// Rows with `from <= t < to`.
+    pub fn rows(&self, from: f64, to: f64) -> impl Iterator<Item = usize> + '_ {
+        let t = self.col("t");
+        (0..t.len()).filter(move |&i| t[i] >= from && t[i] < to)
+    }
+
+    /// The largest `|(c1, c2, c3)|` of the columns `prefix1..3` over the
+    /// rows with `from <= t < to` (0 if none).
+    pub fn max_norm3(&self, prefix: &str, from: f64, to: f64) -> f64 {
+        self.rows(from, to)
+            .map(|i| self.norm3(prefix, i))
+            .fold(0.0, f64::max)
+    }
+
+    /// `|(c1, c2, c3)|` at row `i` of the three columns `prefix1..3`.
+    pub fn norm3(&self, prefix: &str, i: usize) -> f64 {
+        (1..=3)
+            .map(|k| self.col(&format!("{prefix}{k}"))[i].powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+}

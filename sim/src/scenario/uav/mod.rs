@@ -1,6 +1,7 @@
 //! The UAV experiments of §5.2 (Fig. 5.17, 5.18) and their variants.
 
 pub mod autonomous;
+pub mod reengage;
 pub mod rig;
 pub mod teleop;
 

@@ -19,13 +19,16 @@ use teleop_control::uav::DesiredTrajectory;
 use teleop_control::virtual_point::{VirtualPoint, VirtualPointParams};
 use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
 
+use super::reengage::{Presses, Reengage};
 use super::rig::{FlightConfig, FlightRig};
 use crate::channel::{Channel, ChannelParams, Direction};
 use crate::figure::{Panel, Shape};
 use crate::operator::{HandModel, OperatorSpec, RandomOperator};
 use crate::plant::{Phantom, PhantomInput, PhantomParams};
 use crate::rng::Rng;
-use crate::scenario::common::{PSPM_DEFICIT_BOUND, RunConfig, Variant, max_after, schedule};
+use crate::scenario::common::{
+    PSPM_DEFICIT_BOUND, RunConfig, Variant, max_after, note_unseen, schedule,
+};
 use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::summary::{PacketCounts, Summary};
@@ -141,6 +144,8 @@ pub struct Config {
     pub link: Link,
     /// Optional link cut.
     pub link_cut: Option<LinkCut>,
+    /// Optional press of the re-engage button besides the link cut's.
+    pub reengage: Option<Reengage>,
     /// Optional seeded random operator.
     pub random_operator: Option<RandomOperator>,
     /// Link watchdog.
@@ -162,6 +167,13 @@ pub struct Config {
 }
 
 impl Config {
+    /// When the scripted operator presses re-engage (`[link_cut]`,
+    /// `[reengage]`).
+    pub fn presses(&self) -> Presses {
+        let cut = self.link_cut.map(|c| (c.reengage_at, c.reengage_for));
+        Presses::new(cut, self.reengage)
+    }
+
     /// The flight-stack sections as one [`FlightConfig`].
     pub fn flight(&self) -> FlightConfig {
         FlightConfig {
@@ -329,10 +341,8 @@ pub(super) fn run(
     let record_every = (cfg.run.record_period / dt).round().max(1.0) as u64;
     let steps = (cfg.run.duration / dt).round() as u64;
     let in_cut = |t: f64| cfg.link_cut.is_some_and(|c| t >= c.start && t < c.end);
-    let reengage = |t: f64| {
-        cfg.link_cut
-            .is_some_and(|c| t >= c.reengage_at && t < c.reengage_at + c.reengage_for)
-    };
+    let presses = cfg.presses();
+    let reengage = |t: f64| presses.pressed(t);
 
     for i in 0..steps {
         deck.step(i)?;
@@ -601,6 +611,9 @@ pub struct Tally {
 pub fn load_config(default: &str, overrides: Option<&str>) -> Result<Config, ScenarioError> {
     let cfg: Config = config::load(default, overrides)?;
     cfg.run.validate()?;
+    if let Some(r) = &cfg.reengage {
+        r.validate()?;
+    }
     Ok(cfg)
 }
 
@@ -614,6 +627,35 @@ pub fn clearance(cfg: &Config, p: &Vector3<f64>) -> f64 {
         .map(|o| (p - Vector3::from(o.center)).norm() - o.mu)
         .fold(f64::INFINITY, f64::min)
 }
+
+/// The trace columns each check is computed from (over the rows or over
+/// the samples behind them): the spans where they are NaN, a stream the
+/// real-time recorder found silent, are named in the check's claim.
+const SEEN_BY: &[(&str, &[&str])] = &[
+    ("passivity_margin_J", &["passivity_margin"]),
+    ("storage_margin_J", &["storage_margin"]),
+    ("vp_min_clearance_m", &["vp_clearance"]),
+    ("uav_min_clearance_m", &["uav_clearance"]),
+    ("uav_tracking_error_m", &["tracking_error", "link_state"]),
+    ("free_flight_force_rel_error", FORCE_COLUMNS),
+    ("contact_force_rel_error", FORCE_COLUMNS),
+    ("watchdog_trip_delay_s", &["link_state"]),
+    ("vp_speed_while_holding_mps", &["link_state", "pd1"]),
+    ("landed_after_t_land", &["altitude"]),
+    ("vp_speed_before_reengage_mps", &["pd1"]),
+    ("reengaged_after_button", &["link_state"]),
+];
+
+/// What the force checks of Th. 4.2 ii read.
+const FORCE_COLUMNS: &[&str] = &[
+    "f1",
+    "v1",
+    "pd1",
+    "grad1",
+    "qdot_norm",
+    "accel_norm",
+    "link_state",
+];
 
 /// The checks, key figures and figures of a UAV teleoperation run from
 /// its trace (columns [`COLUMNS`]) and [`Tally`]: the same report for the
@@ -671,7 +713,14 @@ pub fn report(
             tally.min_vp_clearance,
             0.0,
         );
-        summary.figure("uav_min_clearance_m", tally.min_uav_clearance);
+        summary.at_least(
+            "uav_min_clearance_m",
+            "Prop. 1 with Th. 4.1: the UAV, within the tracking bound of a virtual \
+             point that never enters μ, is never deeper inside μ than that bound \
+             [bound: −checks.max_tracking_error]",
+            tally.min_uav_clearance,
+            -cfg.checks.max_tracking_error,
+        );
         summary.figure("obstacle_mu_m", mu_min);
     }
     let t = trace.column("t").unwrap_or_default();
@@ -706,6 +755,7 @@ pub fn report(
     if let Some(c) = cfg.link_cut {
         link_loss_checks(&mut summary, &trace, cfg, c);
     }
+    note_unseen(&mut summary, &trace, SEEN_BY);
 
     let shapes: Vec<Shape> = obstacles
         .as_slice()
@@ -886,7 +936,8 @@ fn link_loss_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, c: LinkC
     let mut landed = false;
     let mut moved_before_reengage: f64 = 0.0;
     for i in 0..t.len() {
-        if tripped_at.is_nan() && link[i] != 0.0 && t[i] >= c.start {
+        // A NaN link state is a row the slave's state was not seen.
+        if tripped_at.is_nan() && link[i].is_finite() && link[i] != 0.0 && t[i] >= c.start {
             tripped_at = t[i];
         }
         let speed = Vector3::new(pd1[i], pd2[i], pd3[i]).norm();

@@ -1,0 +1,418 @@
+//! kill -9 of each role of a four-process run (recorder, plant, slave,
+//! master), and a new process of that role started 2 s later: what each
+//! survivor does is safe, the recorder sees all of it, and the restarted
+//! role resumes.
+//!
+//! Every run: the four processes share `--start-at` (the run's scheduled
+//! start, so the first slave starts engaged), the operator of
+//! `uav_teleop` pushes the UAV east from 2 s, the victim is killed at
+//! 4 s and a new one started at 6 s (without `--start-at`: a restart),
+//! the scripted operator presses re-engage at 9-9.5 s (`[reengage]`),
+//! the run ends at 12 s. Nothing here asserts a latency or a duration of
+//! the host: the checks are on what the processes recorded and counted.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{Csv, check, finish, json, sleep_until, start_role, unix_now};
+
+/// Seconds of the run, from its scheduled start.
+const RUN: f64 = 12.0;
+/// When the victim is killed.
+const KILL_AT: f64 = 4.0;
+/// When its successor is started.
+const RESTART_AT: f64 = 6.0;
+/// When the scripted operator presses re-engage, for 0.5 s.
+const PRESS_AT: f64 = 9.0;
+/// The settling of a stopping virtual point (4 / `filter_a`) plus a
+/// virtual-point period \[s\].
+const SETTLE: f64 = 0.41;
+
+const CONFIG: &str = "[reengage]\nat = 9.0\nfor = 0.5\n";
+
+/// A restarted plant's script counts from its own start (6.3 s): its
+/// operator presses re-engage 3 s later, at about the run's 9.3 s.
+const RESTARTED_PLANT: &str = "[reengage]\nat = 3.0\nfor = 0.5\n";
+
+/// One run at a time: four processes of real-time loops each, on a small
+/// shared host.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+struct Run {
+    dir: PathBuf,
+    log: String,
+    trace: Csv,
+    summary: serde_json::Value,
+}
+
+impl Run {
+    fn loops(&self, role: &str) -> serde_json::Value {
+        json(&self.dir.join(role).join("loops.json"))
+    }
+
+    fn restarted(&self, role: &str) -> serde_json::Value {
+        json(&self.dir.join("restarted").join(role).join("loops.json"))
+    }
+
+    /// The recorder's report (the restarted one's if the recorder was the
+    /// victim).
+    fn deadlines(&self, recorder: &Path) -> String {
+        std::fs::read_to_string(recorder.join("deadlines.md")).unwrap()
+    }
+}
+
+/// The four-process run with `victim` killed and restarted, the new one
+/// with `config_again` (the run's config if `None`).
+fn kill_and_restart(victim: &str, config_again: Option<&str>) -> Run {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = common::scratch("kill", victim);
+    let ns = format!("teleop-kill-{}-{victim}", std::process::id());
+    let config = dir.join("run.toml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let again = dir.join("again.toml");
+    std::fs::write(&again, config_again.unwrap_or(CONFIG)).unwrap();
+    let at = unix_now() + 1.5;
+    let secs = |s: f64| format!("{s:.2}s");
+    let mut procs: Vec<(&str, std::process::Child)> = ["recorder", "plant", "slave", "master"]
+        .into_iter()
+        .map(|role| {
+            let child = start_role(role, &ns, &dir, &config, &secs(RUN), Some(at));
+            (role, child)
+        })
+        .collect();
+    sleep_until(at + KILL_AT);
+    let i = procs.iter().position(|(r, _)| *r == victim).unwrap();
+    let (_, mut killed) = procs.remove(i);
+    killed.kill().unwrap(); // SIGKILL: no destructor, no safe stop
+    let _ = killed.wait();
+    sleep_until(at + RESTART_AT);
+    let left = at + RUN - unix_now() - 0.3 + if victim == "recorder" { 0.5 } else { 0.0 };
+    let new = start_role(
+        victim,
+        &ns,
+        &dir.join("restarted"),
+        &again,
+        &secs(left),
+        None,
+    );
+    procs.push(("restarted", new));
+    let mut log = String::new();
+    for (role, c) in procs {
+        let (status, text) = finish(c, role, 120);
+        log.push_str(&text);
+        // 0, or 1 for a recorder whose report has a failing check.
+        assert!(matches!(status.code(), Some(0 | 1)), "{role}: {log}");
+        if role != "recorder" && !(role == "restarted" && victim == "recorder") {
+            assert!(status.success(), "{role}: {log}");
+        }
+    }
+    let rec = if victim == "recorder" {
+        dir.join("restarted/recorder")
+    } else {
+        dir.join("recorder")
+    };
+    let trace = Csv::read(&rec.join("trace.csv"));
+    // Whoever died, the recorder wrote its rows throughout.
+    let (gap, after) = largest_row_gap(&trace);
+    assert!(
+        gap < MAX_ROW_GAP,
+        "no row for {gap} s after {after} s\n{log}"
+    );
+    Run {
+        trace,
+        summary: json(&rec.join("summary.json")),
+        dir,
+        log,
+    }
+}
+
+/// No two consecutive rows further apart than this: the recorder wrote
+/// its rows through the death (10 ms trace, a late wake-up of the
+/// normal-priority thread allowed) \[s\].
+const MAX_ROW_GAP: f64 = 0.1;
+
+fn largest_row_gap(trace: &Csv) -> (f64, f64) {
+    let t = trace.col("t");
+    t.windows(2)
+        .map(|w| (w[1] - w[0], w[0]))
+        .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a })
+}
+
+fn fig(s: &serde_json::Value, n: &str) -> f64 {
+    s["figures"][n]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no figure {n}: {s}"))
+}
+
+/// The count at `path` (a number in it indexes an array).
+fn count(v: &serde_json::Value, path: &[&str]) -> u64 {
+    let mut x = v;
+    for p in path {
+        x = match p.parse::<usize>() {
+            Ok(i) => &x[i],
+            Err(_) => &x[*p],
+        };
+    }
+    x.as_u64().unwrap_or_else(|| panic!("{path:?}: {v}"))
+}
+
+/// The slave killed: the UAV commands stop and the vehicle's own failsafe
+/// takes over; the recorder keeps writing rows and the UAV's truth columns
+/// throughout, with `vp/state` silent only while no slave runs, and the
+/// UAV clearance check sees the whole run. The new slave starts in its
+/// hold state: from its start until the operator's press its virtual
+/// point stands still (`|ṗ| < 2 cm/s`) and the link state is not
+/// engaged; after the press it is engaged and the virtual point follows
+/// the operator's push again (`|ṗ| > 0.1 m/s`, the push asks 0.3 m/s).
+/// Fails on a restarted slave that engages at once, and on a recorder
+/// that writes rows only on the virtual point's wake-up (no rows while
+/// the slave is dead).
+#[test]
+fn a_killed_slave_leaves_the_vehicle_to_its_failsafe_and_a_new_one_waits_for_reengage() {
+    let r = kill_and_restart("slave", None);
+    let (log, tr) = (&r.log, &r.trace);
+    let (gap, _) = largest_row_gap(tr);
+    let x2 = tr.col("x2");
+    let blind_truth: Vec<usize> = tr
+        .rows(0.1, RUN - 0.1)
+        .filter(|&i| x2[i].is_nan())
+        .collect();
+    assert!(
+        blind_truth.is_empty(),
+        "UAV truth unseen at rows {blind_truth:?}"
+    );
+    // vp/state silent from the kill until the new slave's first tick.
+    let silent = fig(&r.summary, "recorder_silent_s_vp_state");
+    assert!(
+        (1.8..3.5).contains(&silent),
+        "vp/state silent {silent} s\n{log}"
+    );
+    let c = check(&r.summary, "uav_min_clearance_m");
+    assert!(!c["claim"].as_str().unwrap().contains("not seen"), "{c}");
+    let c = check(&r.summary, "vp_min_clearance_m");
+    assert!(c["claim"].as_str().unwrap().contains("not seen"), "{c}");
+    let p = r.loops("plant");
+    assert!(
+        count(&p, &["counts", "plant", "failsafe_trips"]) >= 1,
+        "{p}"
+    );
+    let s = r.restarted("slave");
+    assert_eq!(s["counts"]["virtual_point"]["start_held"], true, "{s}");
+    // The new slave from its first state on.
+    let link = tr.col("link_state");
+    let back = tr
+        .rows(RESTART_AT, RUN)
+        .find(|&i| link[i].is_finite())
+        .unwrap_or_else(|| panic!("the new slave never published\n{log}"));
+    let t = tr.col("t");
+    let mut held_speed: f64 = 0.0;
+    for i in tr.rows(t[back] + SETTLE, PRESS_AT) {
+        assert_ne!(
+            link[i], 0.0,
+            "engaged at {} s before the press\n{log}",
+            t[i]
+        );
+        held_speed = held_speed.max(tr.norm3("pd", i));
+    }
+    assert!(
+        held_speed < 0.02,
+        "held VP moved at {held_speed} m/s\n{log}"
+    );
+    let engaged = tr
+        .rows(PRESS_AT, RUN)
+        .find(|&i| link[i] == 0.0)
+        .unwrap_or_else(|| panic!("never re-engaged after the press\n{log}"));
+    let moved = tr.max_norm3("pd", t[engaged], RUN);
+    assert!(
+        moved > 0.1,
+        "re-engaged VP moved at most {moved} m/s\n{log}"
+    );
+    println!(
+        "slave killed: largest row gap {gap:.3} s, vp/state silent {silent:.2} s, held |pd| max {held_speed:.4} m/s, engaged at {:.2} s, then |pd| up to {moved:.3} m/s",
+        t[engaged]
+    );
+}
+
+/// The master killed: the plant's amplifier zeroes the stale force; the
+/// slave hears nothing, holds (virtual point stopped) and after T_land
+/// lands. The new master numbers its packets from 1 again, so the slave's
+/// sequence gate refuses them until they pass the old count (sessions,
+/// issue 16, are not built yet): until then the slave stays held (or
+/// landing), refusing even the operator's press at 9 s; once they pass,
+/// the slave hears the master again but waits for a re-engage (link state
+/// 3) instead of following it, and never follows the last `q(k)` it had.
+/// The new master itself resumes: it reads the device, accepts the
+/// slave's feedback, and `master/state` is heard again.
+#[test]
+fn a_killed_master_leaves_zero_force_and_a_held_slave_that_refuses_the_new_master() {
+    let r = kill_and_restart("master", None);
+    let (log, tr) = (&r.log, &r.trace);
+    let p = r.loops("plant");
+    let stale = count(&p, &["counts", "plant", "stale_force_ticks"]);
+    assert!(stale > 1000, "stale force ticks {stale}: {p}");
+    let v = r.loops("slave");
+    let trips = count(&v, &["counts", "virtual_point", "watchdog_trips"]);
+    assert!(trips >= 1, "{v}");
+    let (t, link) = (tr.col("t"), tr.col("link_state"));
+    let tripped = tr
+        .rows(KILL_AT, RUN)
+        .find(|&i| link[i] != 0.0)
+        .unwrap_or_else(|| panic!("the slave never held\n{log}"));
+    let mut speed: f64 = 0.0;
+    for i in tr.rows(t[tripped], RUN) {
+        assert_ne!(link[i], 0.0, "engaged again at {} s\n{log}", t[i]);
+        // The trip's row is up to a row after the stop began; the sim's
+        // link-loss check sees 0.012 m/s at SETTLE, these rows near 0.02:
+        // judged from half a settling later.
+        if t[i] > t[tripped] + 1.5 * SETTLE {
+            speed = speed.max(tr.norm3("pd", i));
+        }
+    }
+    assert!(speed < 0.02, "held VP moved at {speed} m/s\n{log}");
+    let landing = tr
+        .rows(t[tripped], RUN)
+        .find(|&i| link[i] == 2.0)
+        .unwrap_or_else(|| panic!("no landing after T_land of silence\n{log}"));
+    let heard = tr
+        .rows(t[landing], RUN)
+        .find(|&i| link[i] == 3.0)
+        .unwrap_or_else(|| panic!("the new master never got through\n{log}"));
+    let m = r.restarted("master");
+    assert!(count(&m, &["loops", "0", "cycles"]) > 4000, "{m}");
+    let bad = count(&m, &["counts", "master", "bad_readings"]);
+    assert!(bad < 100, "the new master lacked its device: {m}");
+    assert!(count(&m, &["counts", "master", "accepted"]) > 10, "{m}");
+    let silent = fig(&r.summary, "recorder_silent_s_master_state");
+    assert!(
+        (1.8..3.5).contains(&silent),
+        "master/state silent {silent} s\n{log}"
+    );
+    println!(
+        "master killed: stale force ticks {stale}, slave held from {:.2} s, landing from {:.2} s, the new master heard (not followed) from {:.2} s, |pd| max {speed:.4} m/s, new master's bad readings {bad}, slave's gate refused {}",
+        t[tripped],
+        t[landing],
+        t[heard],
+        count(&v, &["counts", "virtual_point", "rejected"])
+    );
+}
+
+/// The plant killed (devices and vehicle gone): the master's readings
+/// fail (counted, zero force) and it stops sending `q(k)`, so the slave
+/// holds on the link's silence; the flight loop's motion capture falls
+/// silent: after `FRAME_TIMEOUT` it writes no command (a real vehicle's
+/// failsafe would fly) and its estimate is dropped, so the virtual point
+/// stops. The new plant (vehicle back at the start) is read again by the
+/// master and, its frame counter taken as new, by the flight loop, which
+/// holds it where it is; the slave hears the master again but waits for
+/// the operator's re-engage (pressed 3 s into the new plant's script),
+/// then follows the push. The recorder marks the plant's streams silent
+/// meanwhile.
+#[test]
+fn a_killed_plant_leaves_the_loops_in_their_safe_states_and_a_new_one_is_flown_again() {
+    let r = kill_and_restart("plant", Some(RESTARTED_PLANT));
+    let (log, tr) = (&r.log, &r.trace);
+    let m = r.loops("master");
+    let bad = count(&m, &["counts", "master", "bad_readings"]);
+    assert!((1500..4000).contains(&bad), "bad readings {bad}: {m}");
+    let s = r.loops("slave");
+    let lost = count(&s, &["counts", "flight", "lost_ticks"]);
+    assert!(lost > 50, "lost ticks {lost}: {s}");
+    let frames = count(&s, &["counts", "flight", "frames"]);
+    assert!(
+        frames > 800,
+        "frames {frames}: the new plant's were refused? {s}"
+    );
+    let p = r.restarted("plant");
+    assert!(count(&p, &["cleaned_dead_nodes"]) >= 1, "{p}");
+    let silent = fig(&r.summary, "recorder_silent_s_uav_truth");
+    assert!(
+        (1.8..3.5).contains(&silent),
+        "uav/truth silent {silent} s\n{log}"
+    );
+    // The virtual point stops while the vehicle is lost...
+    let (t, x2, link) = (tr.col("t"), tr.col("x2"), tr.col("link_state"));
+    let gone = tr
+        .rows(KILL_AT, RUN)
+        .find(|&i| x2[i].is_nan())
+        .unwrap_or_else(|| panic!("truth never silent\n{log}"));
+    let seen_again = tr
+        .rows(t[gone], RUN)
+        .find(|&i| x2[i].is_finite())
+        .unwrap_or_else(|| panic!("truth never back\n{log}"));
+    // Lost FRAME_TIMEOUT after the last frame, then the stop settles.
+    let stop_from = t[gone] + 0.5 + 2.0 * SETTLE;
+    let stopped = tr.max_norm3("pd", stop_from, t[seen_again]);
+    assert!(
+        stopped < 0.02,
+        "VP moved at {stopped} m/s with the vehicle lost\n{log}"
+    );
+    // ...waits for the new operator's re-engage...
+    let press = t[seen_again] + 3.0;
+    for i in tr.rows(t[seen_again], press) {
+        assert_ne!(
+            link[i], 0.0,
+            "engaged at {} s before the press\n{log}",
+            t[i]
+        );
+    }
+    // ...and then follows the operator again on the new vehicle.
+    let moved = tr.max_norm3("pd", press, RUN);
+    assert!(
+        moved > 0.1,
+        "VP on the new vehicle moved at most {moved} m/s\n{log}"
+    );
+    println!(
+        "plant killed: master bad readings {bad}, flight lost ticks {lost}, frames {frames}, VP |pd| max {stopped:.4} m/s while lost, {moved:.3} m/s after the press"
+    );
+}
+
+/// The recorder killed: the loops do not depend on it (iceoryx2's safe
+/// overflow never blocks a publisher): each runs to the end of the run,
+/// every period executed or counted missed, under 5 % missed and no
+/// wake-up later than 250 ms (a loop blocked by a publisher waiting on
+/// the dead subscriber would miss every period from then on), and ends
+/// cleanly. The new recorder records from its start, hears every stream
+/// and sees every loop on `diag/loops`.
+#[test]
+fn a_killed_recorder_leaves_the_loops_on_time_and_a_new_one_records() {
+    let r = kill_and_restart("recorder", None);
+    let log = &r.log;
+    let mut seen = Vec::new();
+    for (role, loops) in [
+        ("plant", &[("plant", 0.001)][..]),
+        ("master", &[("master", 0.001)][..]),
+        ("slave", &[("virtual_point", 0.01), ("flight", 0.02)][..]),
+    ] {
+        let l = r.loops(role);
+        for (k, (name, period)) in loops.iter().enumerate() {
+            assert_eq!(l["loops"][k]["name"], *name, "{l}");
+            let k = k.to_string();
+            let cycles = count(&l, &["loops", &k, "cycles"]) as f64;
+            let missed = count(&l, &["loops", &k, "missed"]) as f64;
+            let late = count(&l, &["loops", &k, "lateness", "max_ns"]) as f64 * 1e-9;
+            let periods = RUN / period;
+            assert!(
+                cycles + missed > 0.99 * periods,
+                "{name}: {cycles} cycles + {missed} missed of {periods}\n{log}"
+            );
+            assert!(missed < 0.05 * periods, "{name}: {missed} missed\n{log}");
+            assert!(late < 0.25, "{name}: woke {late} s late\n{log}");
+            seen.push(format!(
+                "{name} {missed} missed, {:.1} ms latest",
+                late * 1e3
+            ));
+        }
+    }
+    let rows = fig(&r.summary, "recorder_rows");
+    assert!(rows > 400.0, "rows {rows}\n{log}");
+    let md = r.deadlines(&r.dir.join("restarted/recorder"));
+    for l in ["plant", "master", "virtual_point", "flight"] {
+        assert!(md.contains(&format!("| {l} |")), "{l} missing:\n{md}");
+    }
+    assert!(md.contains("No stream fell silent."), "{md}");
+    println!(
+        "recorder killed: {}; the new recorder wrote {rows} rows",
+        seen.join(", ")
+    );
+}
