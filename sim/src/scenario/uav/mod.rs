@@ -2,6 +2,7 @@
 
 pub mod autonomous;
 pub mod balance;
+pub mod reengage;
 pub mod rig;
 pub mod teleop;
 
