@@ -93,6 +93,21 @@ impl LinkWatchdog {
         }
     }
 
+    /// The peer restarted at `t` (a packet of a new session): treated like a
+    /// link loss. The side goes to its safe state and stays there until the
+    /// operator's deliberate re-engage, counted as a trip if it was engaged.
+    /// The packet that opened the session cannot re-engage by itself: pass
+    /// it to [`packet`](Self::packet) with `reengage = false`.
+    pub fn peer_restarted(&mut self, t: f64) {
+        if t.is_finite() && t > self.last_packet {
+            self.last_packet = t;
+        }
+        if self.state == LinkState::Engaged {
+            self.trips += 1;
+        }
+        self.state = LinkState::AwaitingReengage;
+    }
+
     /// Advance to time `t`; returns the state in force.
     pub fn update(&mut self, t: f64) -> LinkState {
         let silence = t - self.last_packet;
@@ -149,5 +164,26 @@ mod tests {
             .validate()
             .is_err()
         );
+    }
+
+    #[test]
+    fn a_peer_restart_is_a_link_loss_without_the_silence() {
+        let mut w = LinkWatchdog::new(WatchdogParams::default(), 0.0).unwrap();
+        w.packet(0.1, false);
+        assert_eq!(w.update(0.2), LinkState::Engaged);
+        // A new session 10 ms later: no silence, still a loss.
+        w.peer_restarted(0.21);
+        w.packet(0.21, false);
+        assert_eq!(w.update(0.22), LinkState::AwaitingReengage);
+        assert_eq!(w.trips(), 1);
+        w.packet(0.3, false);
+        assert_eq!(w.update(0.31), LinkState::AwaitingReengage);
+        w.packet(0.4, true);
+        assert_eq!(w.update(0.41), LinkState::Engaged);
+        // A restart while already holding is not a second trip.
+        assert_eq!(w.update(1.0), LinkState::Holding);
+        w.peer_restarted(1.1);
+        assert_eq!(w.update(1.15), LinkState::AwaitingReengage);
+        assert_eq!(w.trips(), 2);
     }
 }

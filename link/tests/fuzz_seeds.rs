@@ -1,10 +1,19 @@
-//! The committed seed corpus of the fuzz target decodes and re-encodes.
+//! The committed seed corpus of both fuzz targets decodes and re-encodes
+//! (wire format v2: `link/examples/fuzz_seeds.rs` writes it).
 
 use teleop_link::{Packet, WIRE_LEN, encode};
 
 #[test]
 fn committed_seeds_are_valid_packets() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/decode");
+    for target in ["decode", "decode_crc_fixed"] {
+        seeds_of(target);
+    }
+}
+
+fn seeds_of(target: &str) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fuzz/corpus")
+        .join(target);
     let mut seen = 0;
     for entry in std::fs::read_dir(&dir).expect("seed dir exists") {
         let path = entry.expect("dir entry").path();

@@ -3,7 +3,8 @@
 //! through real iceoryx2 topics and the simulated drivers exactly as
 //! `teleop run` wires them, are ticked for 1500 cycles after a warm-up
 //! under a counting global allocator wrapped around the runtime's
-//! [`PoolAllocator`]. The cycles include link receptions (PSPM), mocap
+//! [`PoolAllocator`]. The cycles include link receptions (session gate,
+//! PSPM, the echoes and the round trips measured from them), mocap
 //! frames, commands and state publications (the link relay, a normal
 //! thread in a run, is pumped between the cycles, outside the counts).
 //!
@@ -18,6 +19,7 @@ use std::sync::Arc;
 
 use teleop_runtime::config::RunConfig;
 use teleop_runtime::executor::pool::{self, PoolAllocator};
+use teleop_runtime::link::session;
 use teleop_runtime::run::{Role, link, roles};
 use teleop_topics::open_node;
 
@@ -57,8 +59,14 @@ fn every_loop_body_runs_without_allocating() {
     let node = open_node(&ns, "all").unwrap();
     let t0 = 1000.0;
     let mut plant = roles::plant(cfg.clone())(&node, t0).unwrap();
-    let mut master = roles::master(cfg.clone())(&node, t0).unwrap();
-    let mut vp = roles::virtual_point(cfg.clone())(&node, t0).unwrap();
+    // Sessions from the seed: this test runs on simulated time.
+    let seed = cfg.rt.rt.seed;
+    let (up, down) = (
+        session::seeded(seed, "master"),
+        session::seeded(seed, "slave"),
+    );
+    let mut master = roles::master(cfg.clone(), up)(&node, t0).unwrap();
+    let mut vp = roles::virtual_point(cfg.clone(), down)(&node, t0).unwrap();
     let mut flight = roles::flight(cfg.clone())(&node, t0).unwrap();
     // The link relay is not a real-time loop (it runs on its own thread on
     // the normal scheduler); it is pumped here, outside the counts.
@@ -107,6 +115,9 @@ fn every_loop_body_runs_without_allocating() {
     // The counted cycles did real work.
     assert!(master.counts().accepted > 10, "{:?}", master.counts());
     assert!(vp.counts().accepted > 10, "{:?}", vp.counts());
+    // ... sessions and echoes included: both sides measured round trips.
+    assert!(master.link().round_trip.count() > 10, "{:?}", master.link());
+    assert!(vp.link().round_trip.count() > 10, "{:?}", vp.link());
     assert!(flight.counts().frames > 100, "{:?}", flight.counts());
     let all = in_plant + in_master + in_vp + in_flight;
     // iceoryx2's per-sample Arc is real (about one per publication: the

@@ -7,8 +7,8 @@ use iceoryx2::prelude::*;
 use crate::header::stamped;
 
 /// The largest frame a relay forwards; longer ones are refused (counted)
-/// by the relay. Above the wire format's 72 bytes so a loop still sees,
-/// and counts, a frame of the wrong length.
+/// by the relay. Above the wire format's 112 bytes (v2; v1 had 72) so a
+/// loop still sees, and counts, a frame of the wrong length or version.
 pub const FRAME_CAPACITY: usize = 128;
 
 /// The bytes of one received link packet, undecoded.

@@ -39,7 +39,7 @@ pub use flight_inputs::{FLIGHT_MAX_FRAMES, FlightInputs, mocap_end};
 pub use frame::{FRAME_CAPACITY, WireFrame};
 pub use haptic::{HapticForce, HapticState};
 pub use header::{Header, Stamped};
-pub use link::{DownSample, UpSample, flags};
+pub use link::{DownSample, LinkEcho, UpSample, flags};
 pub use master::MasterState;
 pub use master_inputs::{MASTER_MAX_PACKETS, MasterInputs};
 pub use node::{Node, NodeError, dead_nodes, open_node};

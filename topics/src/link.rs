@@ -1,5 +1,7 @@
 //! The PSPM link packets as they leave and reach the master and the slave
-//! (`master/to_slave`, `slave/to_master`): what crosses the network.
+//! (`master/to_slave`, `slave/to_master`): what crosses the network (wire
+//! format v2 of `teleop_link`: the sender's session and the echo of the
+//! newest packet it accepted from its peer travel with every sample).
 
 use iceoryx2::prelude::*;
 
@@ -12,6 +14,24 @@ pub mod flags {
     pub const REENGAGE: u32 = 1 << 0;
 }
 
+/// The sender's session and its echo of the peer's newest accepted packet
+/// (wire format v2; the link relay copies them into the packet).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct LinkEcho {
+    /// The sending process's session: random, non-zero, drawn at its start.
+    pub session: u64,
+    /// The peer's session of the echoed packet (0: nothing accepted yet).
+    pub echo_session: u64,
+    /// The echoed packet's sequence number (0: nothing accepted yet).
+    pub echo_seq: u64,
+    /// The echoed packet's own send stamp (the peer's clock) \[ns\].
+    pub echo_t_ns: u64,
+    /// From its reception to this sample's send stamp (the sender's
+    /// clock) \[ns\].
+    pub echo_age_ns: u64,
+}
+
 /// Master → slave: the device position `q(k)` that the slave's virtual
 /// point follows (4.25), with the operator's flags.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
@@ -20,6 +40,8 @@ pub mod flags {
 pub struct UpSample {
     /// Sequence and send time.
     pub header: Header,
+    /// Session and echo.
+    pub link: LinkEcho,
     /// `q(k)` \[m\].
     pub q: [f64; 3],
     /// `CLOCK_MONOTONIC` ns of the device reading `q(k)` came from (traces
@@ -39,6 +61,8 @@ pub struct UpSample {
 pub struct DownSample {
     /// Sequence and send time.
     pub header: Header,
+    /// Session and echo.
+    pub link: LinkEcho,
     /// `y(k) = (ẋ − ∂φ_o/∂pᵀ)/η` \[m\].
     pub y: [f64; 3],
     /// [`flags`] bits.

@@ -32,7 +32,9 @@ pub struct MasterInputs {
     pub position: [f64; 3],
     /// Device velocity \[m/s\].
     pub velocity: [f64; 3],
-    /// Sequence numbers of the feedback packets taken this tick.
+    /// Sessions of the feedback packets taken this tick (the slave's).
+    pub packet_session: [u64; MASTER_MAX_PACKETS],
+    /// Their sequence numbers.
     pub packet_seq: [u64; MASTER_MAX_PACKETS],
     /// Their samples (the slave's position) \[m\].
     pub packet_sample: [[f64; 3]; MASTER_MAX_PACKETS],

@@ -29,7 +29,9 @@ pub struct VpInputs {
     pub estimate_position: [f64; 3],
     /// Estimated UAV velocity \[m/s\].
     pub estimate_velocity: [f64; 3],
-    /// Sequence numbers of the `q(k)` packets taken this tick.
+    /// Sessions of the `q(k)` packets taken this tick (the master's).
+    pub packet_session: [u64; VP_MAX_PACKETS],
+    /// Their sequence numbers.
     pub packet_seq: [u64; VP_MAX_PACKETS],
     /// Their device-reading times \[ns\].
     pub packet_origin_t_ns: [u64; VP_MAX_PACKETS],

@@ -219,6 +219,18 @@ impl HapticMaster {
         })
     }
 
+    /// The slave restarted (a new session: its sequence numbers start at
+    /// 1 again): the sequence gates forget the last accepted number, so the
+    /// new slave's feedback is taken from its first packet. `E(k)` and
+    /// `ȳ(k)` carry over: Th. 4.2 i) and (4.39) hold across the switch for
+    /// whatever `y(k)` the new slave sends, so its feedback is used at once
+    /// through PSPM (the slave, not the master, waits for the operator's
+    /// re-engage).
+    pub fn new_session(&mut self) {
+        self.pspm.new_session();
+        self.gate = SequenceGate::new();
+    }
+
     /// `ȳ(k)` now in force (the raw `y(k)` when `use_pspm` is false).
     pub fn set_position(&self) -> Vector3<f64> {
         if self.params.use_pspm {
@@ -344,6 +356,35 @@ mod tests {
             );
             assert_eq!(m.set_position(), Vector3::new(0.001, 0.0, 0.0));
             assert_eq!(m.stats().rejected, 2);
+        }
+    }
+
+    #[test]
+    fn a_new_session_takes_the_restarted_slaves_numbers_and_keeps_the_energy() {
+        for use_pspm in [true, false] {
+            let params = HapticParams {
+                use_pspm,
+                ..HapticParams::default()
+            };
+            let mut m = HapticMaster::new(params, Vector3::zeros()).unwrap();
+            let q = Vector3::zeros();
+            m.step(1e-3, &q, &q);
+            assert!(m.receive(500, &Vector3::new(0.001, 0.0, 0.0), &q).is_ok());
+            let (e, ybar) = (m.energy(), m.set_position());
+            // The restarted slave numbers from 1: refused until the switch.
+            assert_eq!(
+                m.receive(1, &Vector3::new(0.002, 0.0, 0.0), &q),
+                Err(Rejection::OutOfOrder)
+            );
+            m.new_session();
+            assert_eq!((m.energy(), m.set_position()), (e, ybar), "carried over");
+            assert!(m.receive(1, &Vector3::new(0.002, 0.0, 0.0), &q).is_ok());
+            assert!(m.receive(2, &Vector3::new(0.002, 0.0, 0.0), &q).is_ok());
+            assert_eq!(
+                m.receive(2, &Vector3::new(0.003, 0.0, 0.0), &q),
+                Err(Rejection::Duplicate)
+            );
+            assert_eq!(m.stats().accepted, 3);
         }
     }
 }

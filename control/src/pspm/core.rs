@@ -171,6 +171,16 @@ impl<const N: usize> PspmCore<N> {
         })
     }
 
+    /// The peer restarted (a new session, its numbers start again): the
+    /// sequence gate forgets the last accepted number. `E(k)` and `ȳ(k)`
+    /// are kept, so the storage inequality (2.5) runs on unbroken across
+    /// the switch (resetting `E` to `Ē` would create energy); the "no data
+    /// duplication" assumption (Th. 3.1) is kept by the caller's session
+    /// gate, which never lets a packet of the old session through again.
+    pub fn new_session(&mut self) {
+        self.gate = SequenceGate::new();
+    }
+
     /// `ȳ(k)`.
     pub fn set_position(&self) -> &SVector<f64, N> {
         &self.set_position

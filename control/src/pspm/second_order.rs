@@ -72,6 +72,12 @@ impl<const N: usize> Pspm<N> {
         Ok(out)
     }
 
+    /// The peer restarted: see [`PspmCore::new_session`] (the gate forgets,
+    /// `E`, `ȳ` and the pending dissipation are kept).
+    pub fn new_session(&mut self) {
+        self.core.new_session();
+    }
+
     /// `ȳ(k)`, the set-position the spring couples to.
     pub fn set_position(&self) -> &SVector<f64, N> {
         self.core.set_position()

@@ -25,10 +25,14 @@ pub enum Reason {
     UnknownSampleKind,
     /// [`WireError::ReservedNonZero`].
     ReservedNonZero,
+    /// [`WireError::ZeroSession`].
+    ZeroSession,
     /// [`WireError::NonFinite`].
     NonFinite,
     /// [`WireError::NegativeEnergy`].
     NegativeEnergy,
+    /// [`WireError::InvalidEcho`].
+    InvalidEcho,
     /// [`WireError::UnknownFlags`].
     UnknownFlags,
     /// [`WireError::WrongDirection`].
@@ -39,9 +43,11 @@ pub enum Reason {
 
 impl Reason {
     /// How many reasons there are.
-    pub const COUNT: usize = 13;
+    pub const COUNT: usize = 15;
 
-    /// Every reason, in check order (the order of the enum).
+    /// Every reason, in the order of the enum: the length reasons first
+    /// (decode judges magic and version before the length), then check
+    /// order.
     pub const ALL: [Reason; Reason::COUNT] = [
         Reason::Truncated,
         Reason::TooLong,
@@ -51,8 +57,10 @@ impl Reason {
         Reason::UnknownDirection,
         Reason::UnknownSampleKind,
         Reason::ReservedNonZero,
+        Reason::ZeroSession,
         Reason::NonFinite,
         Reason::NegativeEnergy,
+        Reason::InvalidEcho,
         Reason::UnknownFlags,
         Reason::WrongDirection,
         Reason::WrongSampleKind,
@@ -69,8 +77,10 @@ impl Reason {
             Reason::UnknownDirection => "unknown_direction",
             Reason::UnknownSampleKind => "unknown_sample_kind",
             Reason::ReservedNonZero => "reserved_non_zero",
+            Reason::ZeroSession => "zero_session",
             Reason::NonFinite => "non_finite",
             Reason::NegativeEnergy => "negative_energy",
+            Reason::InvalidEcho => "invalid_echo",
             Reason::UnknownFlags => "unknown_flags",
             Reason::WrongDirection => "wrong_direction",
             Reason::WrongSampleKind => "wrong_sample_kind",

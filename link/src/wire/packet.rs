@@ -5,6 +5,7 @@
 use core::fmt;
 
 use super::crc::crc32;
+use super::echo::Echo;
 use super::error::{EncodeError, Field, WireError};
 use super::{MAGIC, VERSION, WIRE_LEN};
 
@@ -15,13 +16,18 @@ mod off {
     pub const DIRECTION: usize = 5;
     pub const KIND: usize = 6;
     pub const RESERVED: usize = 7;
-    pub const SEQ: usize = 8;
-    pub const T_NS: usize = 16;
-    pub const ORIGIN_T_NS: usize = 24;
-    pub const SAMPLE: usize = 32;
-    pub const ENERGY: usize = 56;
-    pub const FLAGS: usize = 64;
-    pub const CRC: usize = 68;
+    pub const SESSION: usize = 8;
+    pub const SEQ: usize = 16;
+    pub const T_NS: usize = 24;
+    pub const ORIGIN_T_NS: usize = 32;
+    pub const SAMPLE: usize = 40;
+    pub const ENERGY: usize = 64;
+    pub const ECHO_SESSION: usize = 72;
+    pub const ECHO_SEQ: usize = 80;
+    pub const ECHO_T_NS: usize = 88;
+    pub const ECHO_AGE_NS: usize = 96;
+    pub const FLAGS: usize = 104;
+    pub const CRC: usize = 108;
 }
 
 /// Flag bits of [`Packet::flags`].
@@ -123,10 +129,12 @@ pub struct Packet {
     pub direction: Direction,
     /// What `sample` holds.
     pub kind: SampleKind,
-    /// Sequence number, strictly increasing per sender.
+    /// The sender's session: random, non-zero, drawn once per process
+    /// start, so a receiver tells a restarted sender from its predecessor.
+    pub session: u64,
+    /// Sequence number, strictly increasing within the session.
     pub seq: u64,
-    /// Send time in ns (the sender's CLOCK_MONOTONIC or CLOCK_REALTIME,
-    /// fixed per link).
+    /// Send time in ns (the sender's CLOCK_MONOTONIC).
     pub t_ns: u64,
     /// Time in ns of the device reading the sample came from; 0 if none.
     pub origin_t_ns: u64,
@@ -135,6 +143,9 @@ pub struct Packet {
     /// PSPM energy `ΔE` in J shuffled to the peer, thesis (3.10)-(3.11);
     /// finite and `>= 0` (`-0.0` passes, it equals zero).
     pub energy: f64,
+    /// The newest packet this sender accepted from its peer, echoed back
+    /// for the peer's round-trip measurement; [`Echo::NONE`] before any.
+    pub echo: Echo,
     /// [`flags`] bits; only [`flags::KNOWN`] may be set.
     pub flags: u32,
 }
@@ -147,8 +158,22 @@ fn take<const N: usize>(b: &[u8; WIRE_LEN], at: usize) -> [u8; N] {
     out
 }
 
-/// Checks the floats and flags a sender must never put on the wire.
+/// Reads the little-endian `u64` at `at`.
+fn u64_at(b: &[u8; WIRE_LEN], at: usize) -> u64 {
+    u64::from_le_bytes(take(b, at))
+}
+
+/// Writes `v` little-endian at `at`.
+fn put(b: &mut [u8; WIRE_LEN], at: usize, v: &[u8]) {
+    b[at..at + v.len()].copy_from_slice(v);
+}
+
+/// Checks the session, floats, echo and flags a sender must never put on
+/// the wire, in wire order.
 fn check_values(p: &Packet) -> Result<(), EncodeError> {
+    if p.session == 0 {
+        return Err(EncodeError::ZeroSession);
+    }
     for (i, s) in p.sample.iter().enumerate() {
         if !s.is_finite() {
             return Err(EncodeError::NonFinite {
@@ -164,6 +189,9 @@ fn check_values(p: &Packet) -> Result<(), EncodeError> {
     if p.energy < 0.0 {
         return Err(EncodeError::NegativeEnergy { value: p.energy });
     }
+    if !p.echo.is_valid() {
+        return Err(EncodeError::InvalidEcho { echo: p.echo });
+    }
     let unknown = p.flags & !flags::KNOWN;
     if unknown != 0 {
         return Err(EncodeError::UnknownFlags { bits: unknown });
@@ -171,29 +199,56 @@ fn check_values(p: &Packet) -> Result<(), EncodeError> {
     Ok(())
 }
 
-/// Encodes `p` as the [`WIRE_LEN`] bytes of wire format v1, or refuses a
-/// packet no receiver would accept (non-finite sample or energy, negative
-/// energy, unknown flag bits).
+/// Encodes `p` as the [`WIRE_LEN`] bytes of wire format v2, or refuses a
+/// packet no receiver would accept (session 0, non-finite sample or
+/// energy, negative energy, an invalid echo, unknown flag bits).
 pub fn encode(p: &Packet) -> Result<[u8; WIRE_LEN], EncodeError> {
     check_values(p)?;
     let mut b = [0u8; WIRE_LEN];
-    b[off::MAGIC..off::MAGIC + 4].copy_from_slice(&MAGIC);
+    put(&mut b, off::MAGIC, &MAGIC);
     b[off::VERSION] = VERSION;
     b[off::DIRECTION] = p.direction.to_byte();
     b[off::KIND] = p.kind.to_byte();
     b[off::RESERVED] = 0;
-    b[off::SEQ..off::SEQ + 8].copy_from_slice(&p.seq.to_le_bytes());
-    b[off::T_NS..off::T_NS + 8].copy_from_slice(&p.t_ns.to_le_bytes());
-    b[off::ORIGIN_T_NS..off::ORIGIN_T_NS + 8].copy_from_slice(&p.origin_t_ns.to_le_bytes());
+    put(&mut b, off::SESSION, &p.session.to_le_bytes());
+    put(&mut b, off::SEQ, &p.seq.to_le_bytes());
+    put(&mut b, off::T_NS, &p.t_ns.to_le_bytes());
+    put(&mut b, off::ORIGIN_T_NS, &p.origin_t_ns.to_le_bytes());
     for (i, s) in p.sample.iter().enumerate() {
-        let at = off::SAMPLE + 8 * i;
-        b[at..at + 8].copy_from_slice(&s.to_le_bytes());
+        put(&mut b, off::SAMPLE + 8 * i, &s.to_le_bytes());
     }
-    b[off::ENERGY..off::ENERGY + 8].copy_from_slice(&p.energy.to_le_bytes());
-    b[off::FLAGS..off::FLAGS + 4].copy_from_slice(&p.flags.to_le_bytes());
+    put(&mut b, off::ENERGY, &p.energy.to_le_bytes());
+    put(&mut b, off::ECHO_SESSION, &p.echo.session.to_le_bytes());
+    put(&mut b, off::ECHO_SEQ, &p.echo.seq.to_le_bytes());
+    put(&mut b, off::ECHO_T_NS, &p.echo.t_ns.to_le_bytes());
+    put(&mut b, off::ECHO_AGE_NS, &p.echo.age_ns.to_le_bytes());
+    put(&mut b, off::FLAGS, &p.flags.to_le_bytes());
     let crc = crc32(&b[..off::CRC]);
-    b[off::CRC..].copy_from_slice(&crc.to_le_bytes());
+    put(&mut b, off::CRC, &crc.to_le_bytes());
     Ok(b)
+}
+
+/// Steps 1-3 of the decode checks: magic, version, then the length.
+fn header(bytes: &[u8]) -> Result<&[u8; WIRE_LEN], WireError> {
+    let len = bytes.len();
+    let Some(magic) = bytes.first_chunk::<4>() else {
+        return Err(WireError::Truncated { len });
+    };
+    if *magic != MAGIC {
+        return Err(WireError::BadMagic { found: *magic });
+    }
+    match bytes.get(off::VERSION) {
+        None => return Err(WireError::Truncated { len }),
+        Some(&v) if v != VERSION => return Err(WireError::WrongVersion { found: v }),
+        Some(_) => {}
+    }
+    <&[u8; WIRE_LEN]>::try_from(bytes).map_err(|_| {
+        if len < WIRE_LEN {
+            WireError::Truncated { len }
+        } else {
+            WireError::TooLong { len }
+        }
+    })
 }
 
 impl Packet {
@@ -202,29 +257,15 @@ impl Packet {
         encode(self)
     }
 
-    /// Decodes exactly [`WIRE_LEN`] bytes of wire format v1.
+    /// Decodes exactly [`WIRE_LEN`] bytes of wire format v2.
     ///
-    /// Checks, first failure reported: length, magic, version, CRC-32, then
-    /// direction, sample kind, reserved byte, samples, energy (finite, then
-    /// `>= 0`), flags. Never panics, never allocates, whatever the input.
+    /// Checks, first failure reported: magic, version (a v1 frame is
+    /// `WrongVersion { found: 1 }`), length, CRC-32, then direction, sample
+    /// kind, reserved byte, session (non-zero), samples, energy (finite,
+    /// then `>= 0`), echo, flags. Never panics, never allocates, whatever
+    /// the input.
     pub fn decode(bytes: &[u8]) -> Result<Packet, WireError> {
-        let Ok(b) = <&[u8; WIRE_LEN]>::try_from(bytes) else {
-            let len = bytes.len();
-            return Err(if len < WIRE_LEN {
-                WireError::Truncated { len }
-            } else {
-                WireError::TooLong { len }
-            });
-        };
-        let magic: [u8; 4] = take(b, off::MAGIC);
-        if magic != MAGIC {
-            return Err(WireError::BadMagic { found: magic });
-        }
-        if b[off::VERSION] != VERSION {
-            return Err(WireError::WrongVersion {
-                found: b[off::VERSION],
-            });
-        }
+        let b = header(bytes)?;
         let found = u32::from_le_bytes(take(b, off::CRC));
         let expected = crc32(&b[..off::CRC]);
         if found != expected {
@@ -249,18 +290,21 @@ impl Packet {
         let p = Packet {
             direction,
             kind,
-            seq: u64::from_le_bytes(take(b, off::SEQ)),
-            t_ns: u64::from_le_bytes(take(b, off::T_NS)),
-            origin_t_ns: u64::from_le_bytes(take(b, off::ORIGIN_T_NS)),
+            session: u64_at(b, off::SESSION),
+            seq: u64_at(b, off::SEQ),
+            t_ns: u64_at(b, off::T_NS),
+            origin_t_ns: u64_at(b, off::ORIGIN_T_NS),
             sample,
             energy: f64::from_le_bytes(take(b, off::ENERGY)),
+            echo: Echo {
+                session: u64_at(b, off::ECHO_SESSION),
+                seq: u64_at(b, off::ECHO_SEQ),
+                t_ns: u64_at(b, off::ECHO_T_NS),
+                age_ns: u64_at(b, off::ECHO_AGE_NS),
+            },
             flags: u32::from_le_bytes(take(b, off::FLAGS)),
         };
-        check_values(&p).map_err(|e| match e {
-            EncodeError::NonFinite { field } => WireError::NonFinite { field },
-            EncodeError::NegativeEnergy { value } => WireError::NegativeEnergy { value },
-            EncodeError::UnknownFlags { bits } => WireError::UnknownFlags { bits },
-        })?;
+        check_values(&p)?;
         Ok(p)
     }
 
@@ -306,23 +350,51 @@ impl Packet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::Reason;
+    use crate::wire::{CRC_COVERS, Reason, V1_WIRE_LEN};
+
+    const ECHO: Echo = Echo {
+        session: 0x4142_4344_4546_4748,
+        seq: 0x5152_5354_5556_5758,
+        t_ns: 0x6162_6364_6566_6768,
+        age_ns: 0x7172_7374_7576_7778,
+    };
 
     fn sample_packet() -> Packet {
         Packet {
             direction: Direction::Up,
             kind: SampleKind::Position,
+            session: 0x3132_3334_3536_3738,
             seq: 0x0102_0304_0506_0708,
             t_ns: 0x1112_1314_1516_1718,
             origin_t_ns: 0x2122_2324_2526_2728,
             sample: [1.0, -2.5, 0.125],
             energy: 3.0,
+            echo: ECHO,
             flags: flags::REENGAGE,
         }
     }
 
     /// `sample_packet()` on the wire, written by hand (CRC from zlib.crc32).
     const SAMPLE_BYTES: [u8; WIRE_LEN] = [
+        0x54, 0x4c, 0x4f, 0x50, 0x02, 0x01, 0x01, 0x00, // "TLOP", v2, up, position, 0
+        0x38, 0x37, 0x36, 0x35, 0x34, 0x33, 0x32, 0x31, // session
+        0x08, 0x07, 0x06, 0x05, 0x04, 0x03, 0x02, 0x01, // seq
+        0x18, 0x17, 0x16, 0x15, 0x14, 0x13, 0x12, 0x11, // t_ns
+        0x28, 0x27, 0x26, 0x25, 0x24, 0x23, 0x22, 0x21, // origin_t_ns
+        0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xf0, 0x3f, // 1.0
+        0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x04, 0xc0, // -2.5
+        0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xc0, 0x3f, // 0.125
+        0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x08, 0x40, // energy 3.0
+        0x48, 0x47, 0x46, 0x45, 0x44, 0x43, 0x42, 0x41, // echo_session
+        0x58, 0x57, 0x56, 0x55, 0x54, 0x53, 0x52, 0x51, // echo_seq
+        0x68, 0x67, 0x66, 0x65, 0x64, 0x63, 0x62, 0x61, // echo_t_ns
+        0x78, 0x77, 0x76, 0x75, 0x74, 0x73, 0x72, 0x71, // echo_age_ns
+        0x01, 0x00, 0x00, 0x00, 0x81, 0x2c, 0xc7, 0x01, // flags, CRC 0x01c72c81
+    ];
+
+    /// A wire format v1 frame as a teleop from before sessions sent it
+    /// (the v1 codec's own layout test, CRC 0x272dbbff).
+    const V1_BYTES: [u8; V1_WIRE_LEN] = [
         0x54, 0x4c, 0x4f, 0x50, 0x01, 0x01, 0x01, 0x00, // "TLOP", v1, up, position, 0
         0x08, 0x07, 0x06, 0x05, 0x04, 0x03, 0x02, 0x01, // seq
         0x18, 0x17, 0x16, 0x15, 0x14, 0x13, 0x12, 0x11, // t_ns
@@ -353,6 +425,85 @@ mod tests {
     fn layout_matches_hand_written_bytes() {
         assert_eq!(encode(&sample_packet()), Ok(SAMPLE_BYTES));
         assert_eq!(Packet::decode(&SAMPLE_BYTES), Ok(sample_packet()));
+        assert_eq!(off::CRC, CRC_COVERS);
+        assert_eq!(off::FLAGS + 4, off::CRC);
+    }
+
+    #[test]
+    fn a_v1_frame_is_refused_as_wrong_version_not_truncated() {
+        let e = Packet::decode(&V1_BYTES).expect_err("v1 is not read");
+        assert_eq!(e, WireError::WrongVersion { found: 1 });
+        let msg = e.to_string();
+        assert!(
+            msg.contains("v1") && msg.contains("without a session id"),
+            "{msg}"
+        );
+        // Even a v1 frame cut short, or padded to the v2 length.
+        assert_eq!(reason(&V1_BYTES[..5]), Reason::WrongVersion);
+        let mut padded = [0u8; WIRE_LEN];
+        padded[..V1_WIRE_LEN].copy_from_slice(&V1_BYTES);
+        assert_eq!(reason(&padded), Reason::WrongVersion);
+    }
+
+    #[test]
+    fn session_zero_is_refused_both_ways() {
+        let zero = Packet {
+            session: 0,
+            ..sample_packet()
+        };
+        assert_eq!(encode(&zero), Err(EncodeError::ZeroSession));
+        let b = crafted(|b| b[off::SESSION..off::SESSION + 8].fill(0));
+        let e = Packet::decode(&b).expect_err("session 0");
+        assert_eq!(e, WireError::ZeroSession);
+        assert!(e.to_string().contains("session id is 0"), "{e}");
+        // The session is judged after the reserved byte, before the samples.
+        let b = crafted(|b| {
+            b[off::SESSION..off::SESSION + 8].fill(0);
+            b[off::SAMPLE..off::SAMPLE + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+        });
+        assert_eq!(reason(&b), Reason::ZeroSession);
+        let b = crafted(|b| {
+            b[off::SESSION..off::SESSION + 8].fill(0);
+            b[off::RESERVED] = 1;
+        });
+        assert_eq!(reason(&b), Reason::ReservedNonZero);
+    }
+
+    #[test]
+    fn an_echo_is_all_zero_or_names_a_session_and_seq() {
+        let none = Packet {
+            echo: Echo::NONE,
+            ..sample_packet()
+        };
+        let b = encode(&none).expect("no echo yet");
+        assert!(b[off::ECHO_SESSION..off::FLAGS].iter().all(|&x| x == 0));
+        assert_eq!(Packet::decode(&b), Ok(none));
+        for bad in [
+            Echo { seq: 0, ..ECHO },
+            Echo { session: 0, ..ECHO },
+            Echo {
+                age_ns: 1,
+                ..Echo::NONE
+            },
+        ] {
+            let p = Packet {
+                echo: bad,
+                ..sample_packet()
+            };
+            assert_eq!(encode(&p), Err(EncodeError::InvalidEcho { echo: bad }));
+            let b = crafted(|b| {
+                b[off::ECHO_SESSION..off::ECHO_SESSION + 8]
+                    .copy_from_slice(&bad.session.to_le_bytes());
+                b[off::ECHO_SEQ..off::ECHO_SEQ + 8].copy_from_slice(&bad.seq.to_le_bytes());
+                b[off::ECHO_T_NS..off::ECHO_T_NS + 8].copy_from_slice(&bad.t_ns.to_le_bytes());
+                b[off::ECHO_AGE_NS..off::ECHO_AGE_NS + 8]
+                    .copy_from_slice(&bad.age_ns.to_le_bytes());
+            });
+            assert_eq!(
+                Packet::decode(&b),
+                Err(WireError::InvalidEcho { echo: bad })
+            );
+        }
     }
 
     #[test]
@@ -409,17 +560,29 @@ mod tests {
     #[test]
     fn truncated_and_too_long() {
         assert_eq!(
-            Packet::decode(&SAMPLE_BYTES[..71]),
-            Err(WireError::Truncated { len: 71 })
+            Packet::decode(&SAMPLE_BYTES[..WIRE_LEN - 1]),
+            Err(WireError::Truncated { len: WIRE_LEN - 1 })
         );
         assert_eq!(Packet::decode(&[]), Err(WireError::Truncated { len: 0 }));
+        // Too short to hold the magic, or the version.
+        assert_eq!(
+            Packet::decode(&SAMPLE_BYTES[..3]),
+            Err(WireError::Truncated { len: 3 })
+        );
+        assert_eq!(
+            Packet::decode(&SAMPLE_BYTES[..4]),
+            Err(WireError::Truncated { len: 4 })
+        );
         let mut long = [0u8; WIRE_LEN + 1];
         long[..WIRE_LEN].copy_from_slice(&SAMPLE_BYTES);
-        assert_eq!(Packet::decode(&long), Err(WireError::TooLong { len: 73 }));
+        assert_eq!(
+            Packet::decode(&long),
+            Err(WireError::TooLong { len: WIRE_LEN + 1 })
+        );
     }
 
     #[test]
-    fn bad_magic_before_version_and_crc() {
+    fn bad_magic_before_version_length_and_crc() {
         let mut b = SAMPLE_BYTES;
         b[3] = b'Q';
         b[4] = 9; // a wrong version too: magic is reported first
@@ -427,15 +590,24 @@ mod tests {
             Packet::decode(&b),
             Err(WireError::BadMagic { found: *b"TLOQ" })
         );
+        // Whatever the length, as soon as four bytes are there.
+        assert_eq!(
+            Packet::decode(b"GET / HTTP/1.1\r\n"),
+            Err(WireError::BadMagic { found: *b"GET " })
+        );
     }
 
     #[test]
-    fn wrong_version_before_crc() {
+    fn wrong_version_before_length_and_crc() {
         let mut b = SAMPLE_BYTES;
-        b[off::VERSION] = 2; // CRC left stale: version is reported first
+        b[off::VERSION] = 3; // CRC left stale: version is reported first
         assert_eq!(
             Packet::decode(&b),
-            Err(WireError::WrongVersion { found: 2 })
+            Err(WireError::WrongVersion { found: 3 })
+        );
+        assert_eq!(
+            Packet::decode(&b[..20]),
+            Err(WireError::WrongVersion { found: 3 })
         );
     }
 
@@ -447,7 +619,7 @@ mod tests {
             Packet::decode(&b),
             Err(WireError::BadChecksum {
                 expected: crc32(&b[..off::CRC]),
-                found: 0x272d_bbff,
+                found: 0x01c7_2c81,
             })
         );
         let mut b = SAMPLE_BYTES;
@@ -527,6 +699,18 @@ mod tests {
             b[off::FLAGS] = 0xff;
         });
         assert_eq!(reason(&b), Reason::NonFinite);
+        // An invalid echo and unknown flags: the echo first; a negative
+        // energy and an invalid echo: the energy first.
+        let b = crafted(|b| {
+            b[off::ECHO_SEQ..off::ECHO_SEQ + 8].fill(0);
+            b[off::FLAGS] = 0xff;
+        });
+        assert_eq!(reason(&b), Reason::InvalidEcho);
+        let b = crafted(|b| {
+            b[off::ENERGY..off::ENERGY + 8].copy_from_slice(&(-1.0f64).to_le_bytes());
+            b[off::ECHO_SEQ..off::ECHO_SEQ + 8].fill(0);
+        });
+        assert_eq!(reason(&b), Reason::NegativeEnergy);
     }
 
     #[test]

@@ -16,7 +16,8 @@ pub const HIST_MAX_NS: u64 = 100_000_000;
 
 /// A histogram of nanosecond durations with fixed log-scale buckets from
 /// 1 µs to 100 ms (20 per decade), plus an underflow bucket (`< 1 µs`) and
-/// an overflow bucket (`>= 100 ms`).
+/// an overflow bucket (`>= 100 ms`); [`spanning`](Self::spanning) moves the
+/// same five decades (round trips: 100 µs to 10 s).
 ///
 /// Recording never allocates (the buckets are an inline array) and costs a
 /// binary search over 101 edges. Count, min, max and mean are exact;
@@ -57,13 +58,20 @@ impl Default for Histogram {
 impl Histogram {
     /// An empty histogram (1 µs .. 100 ms, 20 buckets per decade).
     pub fn new() -> Self {
+        Self::spanning(HIST_MIN_NS)
+    }
+
+    /// An empty histogram of the same shape over `lowest_ns ..
+    /// lowest_ns · 10^5` (e.g. 100 µs .. 10 s for round trips), 20 buckets
+    /// per decade, with its underflow and overflow buckets.
+    pub fn spanning(lowest_ns: u64) -> Self {
         let mut edges = [0u64; HIST_BUCKETS + 1];
         for (i, e) in edges.iter_mut().enumerate() {
             // Exact powers of ten at the decade boundaries, rounded
             // geometric steps in between.
             let decade = 10u64.pow((i / HIST_PER_DECADE) as u32);
             let frac = (i % HIST_PER_DECADE) as f64 / HIST_PER_DECADE as f64;
-            *e = (HIST_MIN_NS as f64 * decade as f64 * 10f64.powf(frac)).round() as u64;
+            *e = (lowest_ns.max(1) as f64 * decade as f64 * 10f64.powf(frac)).round() as u64;
         }
         Self {
             edges,
@@ -121,7 +129,8 @@ impl Histogram {
         }
     }
 
-    /// Samples at or above 100 ms (the overflow bucket).
+    /// Samples at or above the top edge (100 ms for [`new`](Self::new)):
+    /// the overflow bucket.
     pub fn overflow(&self) -> u64 {
         self.counts[HIST_BUCKETS + 1]
     }
@@ -338,6 +347,25 @@ impl fmt::Display for Steal {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_spanning_histogram_moves_the_five_decades() {
+        let mut h = Histogram::spanning(100_000);
+        assert_eq!(h.edges[0], 100_000);
+        assert_eq!(h.edges[HIST_PER_DECADE], 1_000_000);
+        assert_eq!(h.edges[HIST_BUCKETS], 10_000_000_000);
+        for ns in [250_000_000u64, 300_000_000, 350_000_000] {
+            h.record(ns);
+        }
+        h.record(20_000_000_000);
+        assert_eq!(
+            (h.min(), h.max(), h.overflow()),
+            (250_000_000, 20_000_000_000, 1)
+        );
+        // The median's bucket upper edge, at most one bucket (12 %) above.
+        let p50 = h.p50();
+        assert!((300_000_000..=336_000_000).contains(&p50), "{p50}");
+    }
+
     use super::*;
 
     #[test]

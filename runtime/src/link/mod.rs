@@ -4,10 +4,19 @@
 //! iceoryx2 (`master/to_slave`, `slave/to_master`: a lock-free hand-off)
 //! and reads what the network delivered from `master/from_slave` /
 //! `slave/from_master` ([`LinkReceiver`], which decodes each frame with
-//! [`teleop_link::wire`] and counts every refusal by reason). Between the
-//! two sits a non-real-time **relay** thread ([`relay`]) that encodes the
-//! sent packets into the versioned wire format, hands them to a
+//! [`teleop_link::wire`], counts every refusal by reason and measures the
+//! round trips from the peer's echoes). Between the two sits a
+//! non-real-time **relay** thread ([`relay`]) that encodes the sent
+//! packets into the versioned wire format (v2), hands them to a
 //! [`Transport`], and publishes the frames the transport delivers.
+//!
+//! Sessions ([`session`]): each process start draws a random session id
+//! that every packet it sends carries. The receiving loop's core keeps a
+//! [`SessionLedger`]: a packet of a new session (the peer restarted)
+//! resets its sequence gate and is treated like a link loss, a packet of a
+//! retired session is refused. Each loop echoes the newest packet it
+//! accepted ([`EchoSource`]); the peer computes the round trip on its own
+//! clock ([`RoundTrips`]).
 //!
 //! One interface, three transports:
 //! - [`ChannelTransport`] on the simulator's clock: the lockstep channel
@@ -19,17 +28,27 @@
 //!   hosts, best-effort, drop on congestion, express, mutual TLS.
 
 pub mod channel;
+pub mod echo;
 pub mod packets;
 pub mod receive;
 pub mod relay;
+pub mod round_trip;
+pub mod session;
 #[cfg(feature = "zenoh")]
 pub mod zenoh;
 
 pub use channel::ChannelTransport;
+pub use echo::EchoSource;
 pub use packets::Outbound;
-pub use receive::{DelayStats, LinkReceiver, ReceiverCounts};
+pub use receive::{DelayStats, LinkReceiver, Received, ReceiverCounts};
 pub use relay::{Relay, RelayStats};
+pub use round_trip::RoundTrips;
+pub use session::{PeerSession, SESSION_ROWS, SessionLedger};
 use teleop_topics::WireFrame;
+
+// A relay must carry every v2 frame (and, for its counted refusal, a v1
+// one) in a `WireFrame`.
+const _: () = assert!(teleop_topics::FRAME_CAPACITY > teleop_link::WIRE_LEN);
 
 /// Why a transport did not take a frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,8 +1,8 @@
 //! The loops' packets (`UpSample`, `DownSample`) as wire-format packets
-//! ([`teleop_link::wire::Packet`]).
+//! ([`teleop_link::wire::Packet`], wire format v2).
 
-use teleop_link::wire::{Direction, Packet, SampleKind};
-use teleop_topics::{DownSample, Stamped, UpSample};
+use teleop_link::wire::{Direction, Echo, Packet, SampleKind};
+use teleop_topics::{DownSample, LinkEcho, Stamped, UpSample};
 
 /// A packet a loop publishes for the network: how it goes on the wire.
 pub trait Outbound: Stamped {
@@ -10,9 +10,20 @@ pub trait Outbound: Stamped {
     const DIRECTION: Direction;
     /// What its sample is.
     const KIND: SampleKind;
-    /// The wire packet: the sender's sequence number and send time (its
-    /// iceoryx2 header, stamped by the loop's publisher), sample, flags.
+    /// The wire packet: the sender's session, sequence number and send
+    /// time (its iceoryx2 header, stamped by the loop's publisher), sample,
+    /// echo, flags.
     fn to_packet(&self) -> Packet;
+}
+
+/// The echo a sample carries, as the wire has it.
+pub fn wire_echo(l: &LinkEcho) -> Echo {
+    Echo {
+        session: l.echo_session,
+        seq: l.echo_seq,
+        t_ns: l.echo_t_ns,
+        age_ns: l.echo_age_ns,
+    }
 }
 
 impl Outbound for UpSample {
@@ -22,6 +33,7 @@ impl Outbound for UpSample {
         Packet {
             direction: Self::DIRECTION,
             kind: Self::KIND,
+            session: self.link.session,
             seq: self.header.seq,
             t_ns: self.header.t_ns,
             origin_t_ns: self.origin_t_ns,
@@ -29,6 +41,7 @@ impl Outbound for UpSample {
             // The UAV master shuffles no energy (§4.3: the virtual point's
             // own PSPM-free passivity); the field is there for the WMR.
             energy: 0.0,
+            echo: wire_echo(&self.link),
             flags: self.flags,
         }
     }
@@ -41,11 +54,13 @@ impl Outbound for DownSample {
         Packet {
             direction: Self::DIRECTION,
             kind: Self::KIND,
+            session: self.link.session,
             seq: self.header.seq,
             t_ns: self.header.t_ns,
             origin_t_ns: 0,
             sample: self.y,
             energy: 0.0,
+            echo: wire_echo(&self.link),
             flags: self.flags,
         }
     }
@@ -60,6 +75,13 @@ mod tests {
     fn an_up_sample_round_trips_through_the_wire() {
         let u = UpSample {
             header: Header { seq: 9, t_ns: 123 },
+            link: LinkEcho {
+                session: 0xabc,
+                echo_session: 0xdef,
+                echo_seq: 4,
+                echo_t_ns: 77,
+                echo_age_ns: 5,
+            },
             q: [0.01, -0.02, 0.03],
             origin_t_ns: 100,
             flags: flags::REENGAGE,
@@ -68,7 +90,19 @@ mod tests {
         let bytes = teleop_link::wire::encode(&u.to_packet()).unwrap();
         let p = Packet::decode_expecting(&bytes, Direction::Up, SampleKind::Position).unwrap();
         assert_eq!((p.seq, p.t_ns, p.origin_t_ns, p.sample), (9, 123, 100, u.q));
+        assert_eq!(p.session, 0xabc);
+        assert_eq!(p.echo, wire_echo(&u.link));
+        assert_eq!((p.echo.seq, p.echo.age_ns), (4, 5));
         assert!(p.reengage());
         assert_eq!(flags::REENGAGE, teleop_link::wire::flags::REENGAGE);
+    }
+
+    #[test]
+    fn a_sample_without_a_session_is_refused_by_the_encoder() {
+        let d = DownSample::default();
+        assert_eq!(
+            teleop_link::wire::encode(&d.to_packet()),
+            Err(teleop_link::wire::EncodeError::ZeroSession)
+        );
     }
 }

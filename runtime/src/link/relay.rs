@@ -1,5 +1,5 @@
 //! The relay: the non-real-time thread's part of one link direction.
-//! It takes the packets a loop published, encodes them (wire format v1)
+//! It takes the packets a loop published, encodes them (wire format v2)
 //! and hands them to a [`Transport`]; it publishes the frames the
 //! transport delivers, undecoded, for the receiving loop.
 //!

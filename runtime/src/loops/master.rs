@@ -6,16 +6,21 @@
 //!
 //! The tick's logic is [`MasterCore`]; this loop does the I/O around it
 //! and publishes the tick's inputs on `master/inputs` so a recording can
-//! replay it (`teleop replay`).
+//! replay it (`teleop replay`). Each `q(k)` packet carries this process's
+//! session and the echo of the newest feedback PSPM accepted.
 
 use teleop_control::master::{HapticMaster, HapticParams};
 use teleop_control::watchdog::WatchdogParams;
 use teleop_drivers::traits::HapticDevice;
 use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample};
 
+use super::session_energy::SessionEnergy;
+
 use super::master_core::{Feedback, MasterCore};
 use super::{arr, nanos};
-use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::link::{
+    EchoSource, LinkReceiver, Received, ReceiverCounts, SESSION_ROWS, SessionLedger,
+};
 
 /// What the master counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -54,15 +59,20 @@ pub struct MasterLoop<D: HapticDevice> {
     down: LinkReceiver,
     out: MasterOutputs,
     t0: f64,
+    session: u64,
+    echo: EchoSource,
     packets: [Feedback; MASTER_MAX_PACKETS],
+    received: [Option<Received>; MASTER_MAX_PACKETS],
     write_errors: u64,
     sent: u64,
 }
 
 impl<D: HapticDevice> MasterLoop<D> {
     /// The loop with the law `params`, an active `device`, the feedback
-    /// link `down`, and its publishers. The force is saturated at the
-    /// smaller of the law's and the device's limit.
+    /// link `down`, and its publishers, its packets sent in this process's
+    /// `session`. The force is saturated at the smaller of the law's and
+    /// the device's limit.
+    #[allow(clippy::too_many_arguments)] // the loop's wiring, named once
     pub fn new(
         params: HapticParams,
         watchdog: WatchdogParams,
@@ -71,6 +81,7 @@ impl<D: HapticDevice> MasterLoop<D> {
         down: LinkReceiver,
         out: MasterOutputs,
         t0: f64,
+        session: u64,
     ) -> Result<Self, teleop_control::ParamError> {
         let force_limit = params.force_limit.min(device.limits().max_force);
         Ok(Self {
@@ -79,7 +90,10 @@ impl<D: HapticDevice> MasterLoop<D> {
             down,
             out,
             t0,
+            session,
+            echo: EchoSource::new(),
             packets: [Feedback::default(); MASTER_MAX_PACKETS],
+            received: [None; MASTER_MAX_PACKETS],
             write_errors: 0,
             sent: 0,
         })
@@ -107,11 +121,15 @@ impl<D: HapticDevice> MasterLoop<D> {
             // before the core existed); more than the slots wait a tick.
             if MasterCore::usable(r) {
                 while n < MASTER_MAX_PACKETS {
-                    let Some(p) = self.down.receive() else { break };
+                    let Some(r) = self.down.receive() else { break };
+                    self.received[n] = Some(r);
+                    let p = r.packet;
                     self.packets[n] = Feedback {
+                        session: p.session,
                         seq: p.seq,
                         sample: p.sample,
                     };
+                    inputs.packet_session[n] = p.session;
                     inputs.packet_seq[n] = p.seq;
                     inputs.packet_sample[n] = p.sample;
                     n += 1;
@@ -121,8 +139,15 @@ impl<D: HapticDevice> MasterLoop<D> {
         inputs.n_packets = n as u32;
         let _ = self.out.inputs.publish(nanos(t), inputs);
         let out = self.core.tick(t, dt, reading.as_ref(), &self.packets[..n]);
+        if let Some(r) = out.echo.and_then(|i| self.received[i]) {
+            self.echo.accepted(&r.packet, r.received_ns);
+        }
+        let send = UpSample {
+            link: self.echo.link(self.session, nanos(t)),
+            ..out.send
+        };
         for _ in 0..out.sends {
-            if self.out.up.publish(nanos(t), out.send).is_ok() {
+            if self.out.up.publish(nanos(t), send).is_ok() {
                 self.sent += 1;
             }
         }
@@ -158,8 +183,29 @@ impl<D: HapticDevice> MasterLoop<D> {
         }
     }
 
-    /// The feedback link's counts (frames, decoder refusals by reason).
+    /// The feedback link's counts (frames, decoder refusals by reason,
+    /// round trips).
     pub fn link(&self) -> ReceiverCounts {
         self.down.counts()
+    }
+
+    /// This process's session (its `q(k)` packets').
+    pub fn session(&self) -> u64 {
+        self.session
+    }
+
+    /// The slave's sessions seen.
+    pub fn sessions(&self) -> &SessionLedger {
+        self.core.sessions()
+    }
+
+    /// Each slave session's packets and PSPM energy.
+    pub fn session_energy(&self) -> [Option<SessionEnergy>; SESSION_ROWS] {
+        self.core.session_energy()
+    }
+
+    /// Link-watchdog trips (silences and session switches).
+    pub fn watchdog_trips(&self) -> u64 {
+        self.core.watchdog().trips()
     }
 }

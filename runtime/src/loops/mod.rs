@@ -14,6 +14,7 @@ pub mod flight_core;
 pub mod master;
 pub mod master_core;
 pub mod plant;
+pub mod session_energy;
 pub mod virtual_point;
 pub mod vp_core;
 

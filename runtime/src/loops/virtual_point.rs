@@ -6,7 +6,8 @@
 //!
 //! The tick's logic is [`VpCore`]; this loop does the I/O around it and
 //! publishes the tick's inputs on `vp/inputs` so a recording can replay
-//! it (`teleop replay`).
+//! it (`teleop replay`). Each feedback packet carries this process's
+//! session and the echo of the newest `q(k)` the core accepted.
 
 use teleop_control::watchdog::LinkWatchdog;
 use teleop_topics::{
@@ -16,7 +17,7 @@ use teleop_topics::{
 use super::nanos;
 pub use super::vp_core::{ESTIMATE_TIMEOUT, VpSettings};
 use super::vp_core::{UpPacket, VpCore};
-use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts, SessionLedger};
 
 /// What the virtual-environment loop counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -54,22 +55,30 @@ pub struct VpLoop {
     ports: VpPorts,
     core: VpCore,
     t0: f64,
+    session: u64,
+    echo: EchoSource,
     packets: [UpPacket; VP_MAX_PACKETS],
+    received: [Option<Received>; VP_MAX_PACKETS],
     sent: u64,
 }
 
 impl VpLoop {
-    /// The loop starting at `t0` (seconds of `CLOCK_MONOTONIC`).
+    /// The loop starting at `t0` (seconds of `CLOCK_MONOTONIC`), its
+    /// packets sent in this process's `session`.
     pub fn new(
         s: &VpSettings,
         ports: VpPorts,
         t0: f64,
+        session: u64,
     ) -> Result<Self, teleop_control::ParamError> {
         Ok(Self {
             core: VpCore::new(s, t0)?,
             ports,
             t0,
+            session,
+            echo: EchoSource::new(),
             packets: [UpPacket::default(); VP_MAX_PACKETS],
+            received: [None; VP_MAX_PACKETS],
             sent: 0,
         })
     }
@@ -92,16 +101,20 @@ impl VpLoop {
         // More packets than the slots wait for the next tick.
         let mut n = 0;
         while n < VP_MAX_PACKETS {
-            let Some(p) = self.ports.up.receive() else {
+            let Some(r) = self.ports.up.receive() else {
                 break;
             };
+            self.received[n] = Some(r);
+            let p = r.packet;
             // The decoder has checked the sample is finite.
             self.packets[n] = UpPacket {
+                session: p.session,
                 seq: p.seq,
                 origin_t_ns: p.origin_t_ns,
                 sample: p.sample,
                 flags: p.flags,
             };
+            inputs.packet_session[n] = p.session;
             inputs.packet_seq[n] = p.seq;
             inputs.packet_origin_t_ns[n] = p.origin_t_ns;
             inputs.packet_sample[n] = p.sample;
@@ -111,8 +124,15 @@ impl VpLoop {
         inputs.n_packets = n as u32;
         let _ = self.ports.inputs_out.publish(nanos(t), inputs);
         let out = self.core.tick(t, estimate.as_ref(), &self.packets[..n]);
+        if let Some(r) = out.echo.and_then(|i| self.received[i]) {
+            self.echo.accepted(&r.packet, r.received_ns);
+        }
+        let down = DownSample {
+            link: self.echo.link(self.session, nanos(t)),
+            ..out.down
+        };
         for _ in 0..out.sends {
-            if self.ports.down_out.publish(nanos(t), out.down).is_ok() {
+            if self.ports.down_out.publish(nanos(t), down).is_ok() {
                 self.sent += 1;
             }
         }
@@ -140,5 +160,15 @@ impl VpLoop {
     /// The `q(k)` link's counts.
     pub fn link(&self) -> ReceiverCounts {
         self.ports.up.counts()
+    }
+
+    /// This process's session (its feedback packets').
+    pub fn session(&self) -> u64 {
+        self.session
+    }
+
+    /// The master's sessions seen.
+    pub fn sessions(&self) -> &SessionLedger {
+        self.core.sessions()
     }
 }

@@ -7,19 +7,24 @@
 //! run the very same code.
 //!
 //! The order of operations is the simulator's slave tick: receptions
-//! through the sequence gate, the link watchdog (hold, land, deliberate
-//! re-engage), the virtual point (4.25)-(4.28), the feedback `y` (4.35).
+//! through the session and sequence gates, the link watchdog (hold, land,
+//! deliberate re-engage), the virtual point (4.25)-(4.28), the feedback `y`
+//! (4.35). A packet of a new master session (the master restarted) resets
+//! the sequence gate and is a link loss: the virtual point stops until the
+//! operator re-engages; a packet of a retired session is refused.
 
 use nalgebra::Vector3;
 use teleop_control::pspm::SequenceGate;
 use teleop_control::uav::DesiredTrajectory;
 use teleop_control::virtual_point::{VirtualPoint, VirtualPointParams, VpOutput};
 use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
+use teleop_link::Admission;
 use teleop_sim::channel::SendTimer;
 use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{DownSample, UavEstimateSample, VpState, all_finite, flags};
 
 use super::{arr, due_sends, nanos, secs, v3};
+use crate::link::SessionLedger;
 
 /// An estimate older than this is no estimate: the virtual point stops
 /// (the slave's safe state) until a fresh one arrives \[s\].
@@ -29,6 +34,8 @@ pub const ESTIMATE_TIMEOUT: f64 = 0.5;
 /// the link's receiver).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct UpPacket {
+    /// The master's session (the session gate's).
+    pub session: u64,
     /// Sequence number (the gate's).
     pub seq: u64,
     /// Device-reading time of the sample \[ns\].
@@ -80,7 +87,7 @@ pub struct VpCoreCounts {
     pub received: u64,
     /// Accepted by the sequence gate.
     pub accepted: u64,
-    /// Refused by the gate (stale, duplicate).
+    /// Refused by the gates (stale, duplicate, retired session).
     pub rejected: u64,
     /// Ticks without a valid, fresh UAV estimate (virtual point stopped).
     pub bad_inputs: u64,
@@ -95,11 +102,15 @@ pub struct VpTick {
     pub down: DownSample,
     /// The state to publish (header left to the publisher).
     pub state: VpState,
+    /// The last of this tick's `packets` the gates accepted (the one to
+    /// echo back), if any.
+    pub echo: Option<usize>,
 }
 
 /// The slave's gate, watchdog, virtual point and send timer, stepped by
 /// [`tick`](Self::tick).
 pub struct VpCore {
+    sessions: SessionLedger,
     gate: SequenceGate,
     watchdog: LinkWatchdog,
     vp: VirtualPoint,
@@ -124,6 +135,7 @@ impl VpCore {
         let vp = VirtualPoint::new(s.virtual_point, s.start)?;
         let out = *vp.output();
         Ok(Self {
+            sessions: SessionLedger::new(),
             gate: SequenceGate::new(),
             watchdog: LinkWatchdog::new(s.watchdog, t0)?,
             timer: SendTimer::from_secs(s.send_period)?.with_phase(nanos(t0)),
@@ -155,15 +167,34 @@ impl VpCore {
         packets: &[UpPacket],
     ) -> VpTick {
         self.read_estimate(t, estimate);
-        for p in packets {
+        let mut echo = None;
+        for (i, p) in packets.iter().enumerate() {
             self.counts.received += 1;
+            let opened = match self.sessions.admit(t, p.session) {
+                Ok(Admission::Switched { .. }) => {
+                    // The master restarted: its numbers start again, and
+                    // nothing moves until the operator re-engages.
+                    self.gate = SequenceGate::new();
+                    self.watchdog.peer_restarted(t);
+                    true
+                }
+                Ok(_) => false,
+                Err(_) => {
+                    self.counts.rejected += 1;
+                    continue;
+                }
+            };
             if self.gate.accept(p.seq).is_ok() {
                 self.counts.accepted += 1;
+                self.sessions.accepted();
+                echo = Some(i);
                 self.q_k = v3(&p.sample);
                 self.q_origin_t_ns = p.origin_t_ns;
-                self.watchdog.packet(t, p.flags & flags::REENGAGE != 0);
+                let reengage = !opened && p.flags & flags::REENGAGE != 0;
+                self.watchdog.packet(t, reengage);
             } else {
                 self.counts.rejected += 1;
+                self.sessions.rejected();
             }
         }
         let state = self.watchdog.update(t);
@@ -205,6 +236,7 @@ impl VpCore {
                 ..Default::default()
             },
             state: self.state_sample(),
+            echo,
         }
     }
 
@@ -269,6 +301,11 @@ impl VpCore {
     pub fn watchdog(&self) -> &LinkWatchdog {
         &self.watchdog
     }
+
+    /// The master's sessions seen (switches, refusals, per-session counts).
+    pub fn sessions(&self) -> &SessionLedger {
+        &self.sessions
+    }
 }
 
 #[cfg(test)]
@@ -276,6 +313,19 @@ mod tests {
     use super::*;
     use teleop_sim::scenario::uav::teleop::{TELEOP, load_config};
     use teleop_topics::Header;
+
+    /// A valid estimate `k` at `t`, the UAV at `position`.
+    fn estimate_at(k: u64, t: f64, position: [f64; 3]) -> UavEstimateSample {
+        UavEstimateSample {
+            header: Header {
+                seq: k,
+                t_ns: nanos(t),
+            },
+            position,
+            valid: 1,
+            ..Default::default()
+        }
+    }
 
     /// `uav_teleop`'s virtual point, the master pushing 3 cm north, fed a
     /// valid estimate every tick; `nan_at` replaces the estimate at that
@@ -287,15 +337,7 @@ mod tests {
         let mut speed = 0.0;
         for k in 1..=ticks {
             let t = k as f64 * cfg.loops.virtual_point;
-            let mut e = UavEstimateSample {
-                header: Header {
-                    seq: k,
-                    t_ns: nanos(t),
-                },
-                position: cfg.start,
-                valid: 1,
-                ..Default::default()
-            };
+            let mut e = estimate_at(k, t, cfg.start);
             let estimate = match nan_at {
                 Some(n) if k == n => {
                     e.position[0] = f64::NAN;
@@ -305,6 +347,7 @@ mod tests {
                 _ => Some(e),
             };
             let packet = UpPacket {
+                session: 1,
                 seq: k,
                 origin_t_ns: nanos(t),
                 sample: [0.03, 0.0, 0.0],
@@ -333,5 +376,113 @@ mod tests {
             stopping < 0.2 * moving,
             "stopped {stopping} m/s vs following {moving} m/s"
         );
+    }
+
+    /// `uav_teleop`'s virtual point fed a valid estimate every tick and
+    /// one `q(k)` packet per tick from `packet(k)` (`None`: none that
+    /// tick); the `(tick, |ṗ|, link state code)` of every tick, and the
+    /// core.
+    fn drive_packets(
+        ticks: u64,
+        packet: impl Fn(u64) -> Option<UpPacket>,
+    ) -> (Vec<(u64, f64, u32)>, VpCore) {
+        let cfg = load_config(TELEOP, None).unwrap();
+        let mut core = VpCore::new(&VpSettings::of(&cfg), 0.0).unwrap();
+        let mut out = Vec::new();
+        for k in 1..=ticks {
+            let t = k as f64 * cfg.loops.virtual_point;
+            let e = estimate_at(k, t, cfg.start);
+            let p = packet(k);
+            let tick = core.tick(t, Some(&e), p.as_slice());
+            if p.is_none() {
+                assert_eq!(tick.echo, None, "an echo only of a packet given");
+            }
+            out.push((k, v3(&tick.state.p_dot).norm(), tick.state.link_state));
+        }
+        (out, core)
+    }
+
+    const OLD: u64 = 0x0A0A;
+    const NEW: u64 = 0x0B0B;
+
+    /// The master pushes 3 cm north; at tick 100 a new master (session
+    /// `NEW`) takes over with no silence, its numbers from 1; the
+    /// operator presses re-engage from tick 250. At tick 150 a packet of
+    /// the old session is replayed with a number far above the new ones.
+    fn restart_scenario(k: u64) -> Option<UpPacket> {
+        let push = [0.03, 0.0, 0.0];
+        Some(match k {
+            1..=99 => UpPacket {
+                session: OLD,
+                seq: 1000 + k,
+                sample: push,
+                ..Default::default()
+            },
+            150 => UpPacket {
+                session: OLD,
+                seq: 5000,
+                sample: [-0.03, 0.0, 0.0],
+                flags: flags::REENGAGE,
+                ..Default::default()
+            },
+            _ => UpPacket {
+                session: NEW,
+                seq: k - 99,
+                sample: push,
+                flags: if k >= 250 { flags::REENGAGE } else { 0 },
+                ..Default::default()
+            },
+        })
+    }
+
+    /// A new master session with no silence before it is a link loss: the
+    /// virtual point stops and waits for re-engage (code 3), from the new
+    /// master's first packet on; the replayed packet of the old session is
+    /// refused and counted; after the re-engage the virtual point follows
+    /// the new master. Fails if the switch does not reset the sequence gate
+    /// (the new master is refused until its numbers pass 1099: it never
+    /// re-engages), is not treated as a link loss (the virtual point keeps
+    /// moving), or does not retire the old session (the replay is taken,
+    /// switching back).
+    #[test]
+    fn a_new_master_session_stops_the_virtual_point_until_re_engaged() {
+        let (ticks, core) = drive_packets(400, restart_scenario);
+        let speed = |k: u64| ticks[k as usize - 1].1;
+        let state = |k: u64| ticks[k as usize - 1].2;
+        assert!(speed(99) > 0.1, "following the old master: {}", speed(99));
+        assert!((100..250).all(|k| state(k) == 3), "awaiting re-engage");
+        // Stopped within the filter's settling (4 / a = 0.4 s) of the
+        // switch, and holding still until the re-engage.
+        let held = (150..250).map(speed).fold(0.0, f64::max);
+        assert!(held < 0.02, "held at {held} m/s");
+        assert!((252..400).all(|k| state(k) == 0), "re-engaged");
+        assert!(speed(399) > 0.1, "following the new master: {}", speed(399));
+        let l = core.sessions();
+        assert_eq!((l.gate().switches(), l.gate().refused()), (1, 1));
+        assert_eq!(l.sessions(), 2);
+        let new = l.rows()[1];
+        assert_eq!(new.id, NEW);
+        assert_eq!(new.before_first_accept, 0, "accepted from its first packet");
+        assert_eq!((new.received, new.accepted), (300, 300));
+        assert_eq!(core.watchdog().trips(), 1);
+        assert_eq!(core.counts().rejected, 1);
+    }
+
+    /// The packet that opens a new session cannot re-engage by itself: a
+    /// new master whose operator holds the button from its first packet
+    /// re-engages on its second.
+    #[test]
+    fn the_first_packet_of_a_session_does_not_re_engage() {
+        let (ticks, _) = drive_packets(120, |k| {
+            Some(UpPacket {
+                session: if k < 100 { OLD } else { NEW },
+                seq: k,
+                sample: [0.03, 0.0, 0.0],
+                flags: if k >= 100 { flags::REENGAGE } else { 0 },
+                ..Default::default()
+            })
+        });
+        assert_eq!(ticks[99].2, 3, "the switch: awaiting re-engage");
+        assert_eq!(ticks[100].2, 0, "the next packet's button re-engages");
     }
 }

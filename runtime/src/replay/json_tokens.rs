@@ -63,6 +63,10 @@ pub fn f64_of(tok: &str) -> Option<f64> {
     }
 }
 
+/// The session every packet of a recording made before sessions is
+/// replayed in (its peer never restarted in a way the loops could see).
+pub const UNRECORDED_SESSION: u64 = 1;
+
 /// The fields of a recorded message read back exactly: [`tokens`] by
 /// key, each accessor `None` if the field is missing or malformed.
 pub struct Fields<'a>(BTreeMap<&'a str, Vec<&'a str>>);
@@ -116,6 +120,16 @@ impl<'a> Fields<'a> {
         Some(out)
     }
 
+    /// The session of recorded packet `i` (`packet_session`), or the one
+    /// session [`UNRECORDED_SESSION`] of a recording made before sessions
+    /// (wire format v1), which has no such field.
+    pub fn packet_session(&self, i: usize) -> Option<u64> {
+        match self.count("packet_session") {
+            None => Some(UNRECORDED_SESSION),
+            Some(_) => self.u64_at("packet_session", i),
+        }
+    }
+
     /// The header's sequence number.
     pub fn seq(&self) -> Option<u64> {
         self.u64_at("header", 0)
@@ -140,5 +154,14 @@ mod tests {
         assert_eq!(f.f64s::<2>("p", 1), Some([2.0, 3.0]));
         assert_eq!(f.f64s::<3>("p", 1), None);
         assert_eq!(f.u32("missing"), None);
+    }
+
+    #[test]
+    fn a_recording_from_before_sessions_replays_in_one_session() {
+        let old = Fields::parse(r#"{"packet_seq":[4,5]}"#).unwrap();
+        assert_eq!(old.packet_session(1), Some(UNRECORDED_SESSION));
+        let new = Fields::parse(r#"{"packet_session":[9,11],"packet_seq":[4,5]}"#).unwrap();
+        assert_eq!(new.packet_session(1), Some(11));
+        assert_eq!(new.packet_session(2), None, "malformed: too few");
     }
 }

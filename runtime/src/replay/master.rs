@@ -39,6 +39,7 @@ impl Replayed for MasterReplay {
         let mut packets = [Feedback::default(); MASTER_MAX_PACKETS];
         for (i, p) in packets.iter_mut().enumerate().take(n) {
             *p = Feedback {
+                session: f.packet_session(i)?,
                 seq: f.u64_at("packet_seq", i)?,
                 sample: f.f64s("packet_sample", 3 * i)?,
             };

@@ -35,6 +35,7 @@ impl Replayed for VpReplay {
         let mut packets = [UpPacket::default(); VP_MAX_PACKETS];
         for (i, p) in packets.iter_mut().enumerate().take(n) {
             *p = UpPacket {
+                session: f.packet_session(i)?,
                 seq: f.u64_at("packet_seq", i)?,
                 origin_t_ns: f.u64_at("packet_origin_t_ns", i)?,
                 sample: f.f64s("packet_sample", 3 * i)?,

@@ -5,6 +5,7 @@
 //! per-loop deadline table.
 
 pub mod link;
+pub mod link_report;
 pub mod recorder;
 pub mod report;
 pub mod roles;
@@ -150,6 +151,9 @@ pub struct RunResult {
     pub recording: Option<Recording>,
     /// The link relays' counts, if this process relayed.
     pub link: Option<link::LinkSummary>,
+    /// This process's session id (drawn at its start; every link packet
+    /// its master or slave sent carried it).
+    pub session: u64,
     /// The supervisor's report.
     pub supervisor: Option<SupervisorReport>,
     /// Dead nodes cleaned when the loops' nodes were created.
@@ -269,6 +273,8 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         _ => None,
     };
     let recorded = sink.as_ref().and_then(TopicSink::messages_counter);
+    // One session per process start, drawn once here, before any loop.
+    let session = crate::link::session::draw().map_err(RunError::Link)?;
     let stop = signals::stop_flag();
     // The link first: a Zenoh session that cannot open stops the run
     // before any loop starts.
@@ -332,7 +338,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
                 &th.master,
                 lp.master,
                 0,
-                roles::master(cfg.clone()),
+                roles::master(cfg.clone(), session),
             )
         })
         .transpose()?;
@@ -344,7 +350,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
                 &th.virtual_point,
                 lp.virtual_point,
                 0,
-                roles::virtual_point(cfg.clone()),
+                roles::virtual_point(cfg.clone(), session),
             )
         })
         .transpose()?;
@@ -428,6 +434,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         flight,
         recording,
         link,
+        session,
         supervisor,
         cleaned_dead_nodes: cleaned,
         interrupted,

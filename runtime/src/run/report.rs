@@ -11,7 +11,7 @@ use teleop_sim::scenario::Outcome;
 use teleop_sim::scenario::uav::teleop::{Tally, report};
 use teleop_sim::summary::PacketCounts;
 
-use super::{LoopRow, RunResult};
+use super::{LoopRow, RunResult, link_report};
 use crate::config::RunConfig;
 use crate::executor::Outcome as RtOutcome;
 
@@ -87,10 +87,14 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
     if let Some(m) = &r.master {
         s.figure("master_bad_readings", m.counts.bad_readings as f64);
         link_figures(s, "slave_to_master", &m.link);
+        link_report::session_figures(s, "master", &m.sessions);
+        link_report::round_trip_figures(s, "master", &m.link.round_trip);
     }
     if let Some(v) = &r.vp {
         s.figure("vp_bad_inputs", v.counts.bad_inputs as f64);
         link_figures(s, "master_to_slave", &v.link);
+        link_report::session_figures(s, "slave", &v.sessions);
+        link_report::round_trip_figures(s, "slave", &v.link.round_trip);
     }
     if let Some(f) = &r.flight {
         s.figure("flight_blind_ticks", f.counts.blind_ticks as f64);
@@ -218,6 +222,7 @@ pub fn write(
             let _ = writeln!(md, "- {x}");
         }
     }
+    md.push_str(&link_report::markdown(r));
     if let Some(s) = &r.supervisor {
         let _ = writeln!(
             md,
@@ -339,7 +344,10 @@ fn loops_json(r: &RunResult) -> String {
                 "bad_readings": c.bad_readings, "write_errors": c.write_errors,
                 "received": c.received, "accepted": c.accepted, "modulated": c.modulated,
                 "rejected": c.rejected, "sent": c.sent, "frames": receiver(&m.link),
-                "energy_J": m.energy,
+                "energy_J": m.energy, "watchdog_trips": m.trips,
+                "sessions": link_report::sessions_json(
+                    m.session, c.sent, &m.sessions, Some(&m.session_energy),
+                ),
             }),
         );
     }
@@ -351,6 +359,7 @@ fn loops_json(r: &RunResult) -> String {
                 "received": c.received, "accepted": c.accepted, "rejected": c.rejected,
                 "bad_inputs": c.bad_inputs, "sent": c.sent, "watchdog_trips": v.trips,
                 "frames": receiver(&v.link),
+                "sessions": link_report::sessions_json(v.session, c.sent, &v.sessions, None),
             }),
         );
     }
@@ -395,6 +404,7 @@ fn loops_json(r: &RunResult) -> String {
     serde_json::to_string_pretty(&serde_json::json!({
         "counts": counts,
         "role": r.role.name(),
+        "session": link_report::session_hex(r.session),
         "duration_s": r.duration,
         "interrupted": r.interrupted,
         "cleaned_dead_nodes": r.cleaned_dead_nodes,
@@ -414,14 +424,14 @@ fn receiver(c: &crate::link::ReceiverCounts) -> serde_json::Value {
     serde_json::json!({
         "frames": c.frames, "decoded": c.decoded, "refused": refused,
         "overrun": c.overrun, "errors": c.errors,
-        "one_way_delay_s": {
-            "n": c.delay.n, "min": c.delay.min, "mean": c.delay.mean(), "max": c.delay.max,
-        },
+        "one_way_delay_s": link_report::one_way_json(&c.delay),
+        "round_trip_s": link_report::round_trip_json(&c.round_trip),
     })
 }
 
 /// The figures of one direction's received frames: overrun, refused,
-/// one-way delay (min, mean, max).
+/// one-way delay (min, mean, max; one host only, see
+/// [`link_report::ONE_WAY_CLOCKS`]).
 fn link_figures(s: &mut teleop_sim::summary::Summary, side: &str, c: &crate::link::ReceiverCounts) {
     s.figure(&format!("link_overrun_{side}"), c.overrun as f64);
     s.figure(

@@ -10,10 +10,11 @@ use teleop_topics::{Node, streams};
 
 use super::thread::RtLoop;
 use crate::config::RunConfig;
-use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::link::{LinkReceiver, ReceiverCounts, SESSION_ROWS, SessionLedger};
 use crate::loops::flight::{FlightCounts, FlightLoop, FlightPorts};
 use crate::loops::master::{MasterCounts, MasterLoop, MasterOutputs};
 use crate::loops::plant::{PlantCounts, PlantLoop};
+use crate::loops::session_energy::SessionEnergy;
 use crate::loops::virtual_point::{VpCounts, VpLoop, VpPorts, VpSettings};
 
 /// The name of the vehicle's body in the motion-capture frames.
@@ -43,12 +44,21 @@ pub fn plant(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<PlantLoop
 }
 
 /// What the master loop hands back.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct MasterSummary {
     /// Its counts.
     pub counts: MasterCounts,
-    /// The feedback frames' counts (decoded, refused by reason).
+    /// The feedback frames' counts (decoded, refused by reason, round
+    /// trips).
     pub link: ReceiverCounts,
+    /// This process's session: every `q(k)` packet it sent carried it.
+    pub session: u64,
+    /// The slave's sessions it saw.
+    pub sessions: SessionLedger,
+    /// Each slave session's packets and PSPM energy.
+    pub session_energy: [Option<SessionEnergy>; SESSION_ROWS],
+    /// Link-watchdog trips (silences, session switches).
+    pub trips: u64,
     /// PSPM receptions accepted.
     pub pspm_accepted: u64,
     /// PSPM receptions modulated.
@@ -72,6 +82,10 @@ impl<D: teleop_drivers::traits::HapticDevice> RtLoop for MasterLoop<D> {
         MasterSummary {
             counts: self.counts(),
             link: self.link(),
+            session: self.session(),
+            sessions: *self.sessions(),
+            session_energy: self.session_energy(),
+            trips: self.watchdog_trips(),
             pspm_accepted: law.pspm().stats().accepted,
             pspm_modulated: law.pspm().stats().modulated,
             energy: law.energy(),
@@ -80,9 +94,11 @@ impl<D: teleop_drivers::traits::HapticDevice> RtLoop for MasterLoop<D> {
     }
 }
 
-/// Build the master loop on the configured haptic backend.
+/// Build the master loop on the configured haptic backend, its packets in
+/// this process's `session`.
 pub fn master(
     cfg: Arc<RunConfig>,
+    session: u64,
 ) -> impl FnOnce(&Node, f64) -> Result<MasterLoop<teleop_drivers::select::AnyHaptic>, String> {
     move |node, t0| {
         let s = &cfg.scenario;
@@ -99,6 +115,7 @@ pub fn master(
                 .map_err(e("master"))?,
             Direction::Down,
             SampleKind::Feedback,
+            session,
         );
         MasterLoop::new(
             s.master,
@@ -118,18 +135,23 @@ pub fn master(
                     .map_err(e("master"))?,
             },
             t0,
+            session,
         )
         .map_err(e("master"))
     }
 }
 
 /// What the virtual-environment loop hands back.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct VpSummary {
     /// Its counts.
     pub counts: VpCounts,
-    /// The `q(k)` frames' counts (decoded, refused by reason).
+    /// The `q(k)` frames' counts (decoded, refused by reason, round trips).
     pub link: ReceiverCounts,
+    /// This process's session: every feedback packet it sent carried it.
+    pub session: u64,
+    /// The master's sessions it saw.
+    pub sessions: SessionLedger,
     /// Watchdog trips.
     pub trips: u64,
 }
@@ -144,13 +166,19 @@ impl RtLoop for VpLoop {
         VpSummary {
             counts: self.counts(),
             link: self.link(),
+            session: self.session(),
+            sessions: *self.sessions(),
             trips: self.watchdog().trips(),
         }
     }
 }
 
-/// Build the virtual-environment loop.
-pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<VpLoop, String> {
+/// Build the virtual-environment loop, its packets in this process's
+/// `session`.
+pub fn virtual_point(
+    cfg: Arc<RunConfig>,
+    session: u64,
+) -> impl FnOnce(&Node, f64) -> Result<VpLoop, String> {
     move |node, t0| {
         let ports = VpPorts {
             up: LinkReceiver::new(
@@ -158,6 +186,7 @@ pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<V
                     .map_err(e("virtual point"))?,
                 Direction::Up,
                 SampleKind::Position,
+                session,
             ),
             estimate_in: node
                 .subscriber(&streams::UAV_ESTIMATE)
@@ -175,7 +204,7 @@ pub fn virtual_point(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<V
                 .wake(streams::VP_STATE.name)
                 .map_err(e("virtual point"))?,
         };
-        VpLoop::new(&VpSettings::of(&cfg.scenario), ports, t0).map_err(e("virtual point"))
+        VpLoop::new(&VpSettings::of(&cfg.scenario), ports, t0, session).map_err(e("virtual point"))
     }
 }
 
