@@ -199,6 +199,24 @@ fn a_killed_slave_leaves_the_vehicle_to_its_failsafe_and_a_new_one_waits_for_ree
     );
     let s = r.restarted("slave");
     assert_eq!(s["counts"]["virtual_point"]["start_held"], true, "{s}");
+    // The master takes the new slave's session from its first feedback
+    // packet (numbered from 1 again: without the switch PSPM's gate
+    // refuses them until they pass the old slave's count), and its PSPM
+    // books run on across the switch.
+    let m = r.loops("master");
+    let ms = &m["counts"]["master"]["sessions"];
+    assert_eq!(ms["peer_sessions_seen"], 2, "{ms}\n{log}");
+    assert_eq!(ms["switches"], 1, "{ms}");
+    let peers = ms["peers"].as_array().unwrap();
+    let theirs = &s["counts"]["virtual_point"]["sessions"];
+    assert_eq!(peers[1]["id"], theirs["own"]["id"], "{ms}\n{theirs}");
+    assert_eq!(peers[1]["received_before_first_accept"], 0, "{ms}");
+    assert!(count(&peers[1], &["accepted"]) > 50, "{ms}");
+    let (a, b) = (&peers[0]["pspm"], &peers[1]["pspm"]);
+    assert_eq!(a["energy_end_J"], b["energy_start_J"], "{ms}");
+    // The new slave adopted the master's one session (for it, no switch).
+    assert_eq!(theirs["switches"], 0, "{theirs}");
+    assert_eq!(theirs["peers"][0]["id"], ms["own"]["id"], "{theirs}");
     // The new slave from its first state on.
     let link = tr.col("link_state");
     let back = tr
@@ -235,33 +253,49 @@ fn a_killed_slave_leaves_the_vehicle_to_its_failsafe_and_a_new_one_waits_for_ree
 }
 
 /// The master killed: the plant's amplifier zeroes the stale force; the
-/// slave hears nothing, holds (virtual point stopped) and after T_land
-/// lands. The new master numbers its packets from 1 again, so the slave's
-/// sequence gate refuses them until they pass the old count (sessions,
-/// issue 16, are not built yet): until then the slave stays held (or
-/// landing), refusing even the operator's press at 9 s; once they pass,
-/// the slave hears the master again but waits for a re-engage (link state
-/// 3) instead of following it, and never follows the last `q(k)` it had.
-/// The new master itself resumes: it reads the device, accepts the
-/// slave's feedback, and `master/state` is heard again.
+/// slave hears nothing and holds (virtual point stopped). The new master
+/// opens a new session (wire v2) and numbers its packets from 1: the slave
+/// adopts the session from its first packet (none refused, one switch
+/// counted) and treats the switch as a link loss, so it waits for the
+/// operator's re-engage (link state 3) with the virtual point still, and
+/// follows the new master only after the press at 9 s. Fails without the
+/// session switch (the sequence gate refuses the new master's packets
+/// until they pass the old count: no re-engage at 9 s), on a switch that
+/// is not a link loss (followed at once), and on a slave that follows the
+/// last `q(k)` it had. The new master itself resumes: it reads the device,
+/// accepts the slave's feedback, and `master/state` is heard again.
 #[test]
-fn a_killed_master_leaves_zero_force_and_a_held_slave_that_refuses_the_new_master() {
+fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_master_after_reengage()
+{
     let r = kill_and_restart("master", None);
     let (log, tr) = (&r.log, &r.trace);
     let p = r.loops("plant");
     let stale = count(&p, &["counts", "plant", "stale_force_ticks"]);
-    assert!(stale > 1000, "stale force ticks {stale}: {p}");
+    // Dead from 4 s to the new master's first force after 6 s: 2000 plant
+    // periods at the least.
+    assert!(stale > 1900, "stale force ticks {stale}: {p}");
     let v = r.loops("slave");
     let trips = count(&v, &["counts", "virtual_point", "watchdog_trips"]);
     assert!(trips >= 1, "{v}");
+    let s = &v["counts"]["virtual_point"]["sessions"];
+    assert_eq!(s["peer_sessions_seen"], 2, "{s}\n{log}");
+    assert_eq!(s["switches"], 1, "{s}");
+    let m = r.restarted("master");
+    let peers = s["peers"].as_array().unwrap();
+    let own = &m["counts"]["master"]["sessions"]["own"];
+    assert_eq!(peers[1]["id"], own["id"], "the new master's session: {s}\n{own}");
+    assert_ne!(peers[0]["id"], peers[1]["id"]);
+    assert_eq!(peers[1]["received_before_first_accept"], 0, "{s}");
+    let accepted = count(&peers[1], &["accepted"]);
+    assert!(accepted > 100, "{s}");
     let (t, link) = (tr.col("t"), tr.col("link_state"));
     let tripped = tr
         .rows(KILL_AT, RUN)
         .find(|&i| link[i] != 0.0)
         .unwrap_or_else(|| panic!("the slave never held\n{log}"));
     let mut speed: f64 = 0.0;
-    for i in tr.rows(t[tripped], RUN) {
-        assert_ne!(link[i], 0.0, "engaged again at {} s\n{log}", t[i]);
+    for i in tr.rows(t[tripped], PRESS_AT) {
+        assert_ne!(link[i], 0.0, "engaged at {} s before the press\n{log}", t[i]);
         // The trip's row is up to a row after the stop began; the sim's
         // link-loss check sees 0.012 m/s at SETTLE, these rows near 0.02:
         // judged from half a settling later.
@@ -270,15 +304,31 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_refuses_the_new_maste
         }
     }
     assert!(speed < 0.02, "held VP moved at {speed} m/s\n{log}");
-    let landing = tr
-        .rows(t[tripped], RUN)
-        .find(|&i| link[i] == 2.0)
-        .unwrap_or_else(|| panic!("no landing after T_land of silence\n{log}"));
+    // Held at T_hold after the old master's last packet at the latest
+    // (plus its one-way delay and a virtual-point tick).
+    let cfg = teleop_runtime::config::RunConfig::load(Some(CONFIG)).unwrap();
+    let sc = &cfg.scenario;
+    let latest = KILL_AT
+        + sc.link.master_to_slave.delay.bounds().1
+        + sc.watchdog.hold_after
+        + sc.loops.virtual_point;
+    assert!(t[tripped] <= latest, "held at {} s, not by {latest} s", t[tripped]);
+    // The UAV, given a second more to track the stopped point (Th. 4.1),
+    // holds too: 0.03 m/s is 2.7x the 0.011 m/s measured.
+    let uav = tr.max_norm3("v", t[tripped] + 1.5 * SETTLE + 1.0, PRESS_AT);
+    assert!(uav < 0.03, "UAV speed while held {uav} m/s\n{log}");
     let heard = tr
-        .rows(t[landing], RUN)
+        .rows(RESTART_AT, PRESS_AT)
         .find(|&i| link[i] == 3.0)
         .unwrap_or_else(|| panic!("the new master never got through\n{log}"));
-    let m = r.restarted("master");
+    // The press reaches the slave within a one-way delay and a few lost
+    // packets: engaged again, and moving with the operator's push.
+    let engaged = tr
+        .rows(PRESS_AT, PRESS_AT + 1.5)
+        .find(|&i| link[i] == 0.0)
+        .unwrap_or_else(|| panic!("never re-engaged after the press\n{s}\n{log}"));
+    let moved = tr.max_norm3("pd", t[engaged], RUN);
+    assert!(moved > 0.1, "re-engaged VP moved at most {moved} m/s\n{log}");
     assert!(count(&m, &["loops", "0", "cycles"]) > 4000, "{m}");
     let bad = count(&m, &["counts", "master", "bad_readings"]);
     assert!(bad < 100, "the new master lacked its device: {m}");
@@ -289,11 +339,8 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_refuses_the_new_maste
         "master/state silent {silent} s\n{log}"
     );
     println!(
-        "master killed: stale force ticks {stale}, slave held from {:.2} s, landing from {:.2} s, the new master heard (not followed) from {:.2} s, |pd| max {speed:.4} m/s, new master's bad readings {bad}, slave's gate refused {}",
-        t[tripped],
-        t[landing],
-        t[heard],
-        count(&v, &["counts", "virtual_point", "rejected"])
+        "master killed: stale force ticks {stale}, slave held from {:.2} s, the new session heard (not followed) from {:.2} s ({accepted} accepted, none refused before the first), |pd| max {speed:.4} m/s (UAV {uav:.4}), engaged at {:.2} s, then |pd| up to {moved:.3} m/s; new master's bad readings {bad}",
+        t[tripped], t[heard], t[engaged]
     );
 }
 

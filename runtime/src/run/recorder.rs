@@ -469,7 +469,7 @@ impl Recorder<'_> {
     }
 
     fn finish(
-        self,
+        mut self,
         gaps: BTreeMap<&'static str, u64>,
         out_of_order: u64,
         restarts: u64,

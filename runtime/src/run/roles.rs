@@ -9,10 +9,11 @@ use teleop_topics::{Node, streams};
 
 use super::thread::RtLoop;
 use crate::config::RunConfig;
-use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::link::{LinkReceiver, ReceiverCounts, SESSION_ROWS, SessionLedger};
 use crate::loops::flight::{FlightCounts, FlightLoop, FlightPorts};
 use crate::loops::master::{MasterCounts, MasterLoop, MasterOutputs};
 use crate::loops::plant::{PlantCounts, PlantLoop};
+use crate::loops::session_energy::SessionEnergy;
 use crate::loops::virtual_point::{VpCounts, VpLoop, VpPorts, VpSettings};
 
 /// The name of the vehicle's body in the motion-capture frames.
@@ -45,12 +46,21 @@ pub fn plant(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<PlantLoop
 }
 
 /// What the master loop hands back.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct MasterSummary {
     /// Its counts.
     pub counts: MasterCounts,
-    /// The feedback frames' counts (decoded, refused by reason).
+    /// The feedback frames' counts (decoded, refused by reason, round
+    /// trips).
     pub link: ReceiverCounts,
+    /// This process's session: every `q(k)` packet it sent carried it.
+    pub session: u64,
+    /// The slave's sessions it saw.
+    pub sessions: SessionLedger,
+    /// Each slave session's packets and PSPM energy.
+    pub session_energy: [Option<SessionEnergy>; SESSION_ROWS],
+    /// Link-watchdog trips (silences, session switches).
+    pub trips: u64,
     /// PSPM receptions accepted.
     pub pspm_accepted: u64,
     /// PSPM receptions modulated.
@@ -74,6 +84,10 @@ impl<D: teleop_drivers::traits::HapticDevice> RtLoop for MasterLoop<D> {
         MasterSummary {
             counts: self.counts(),
             link: self.link(),
+            session: self.session(),
+            sessions: *self.sessions(),
+            session_energy: self.session_energy(),
+            trips: self.watchdog_trips(),
             pspm_accepted: law.pspm().stats().accepted,
             pspm_modulated: law.pspm().stats().modulated,
             energy: law.energy(),
@@ -82,9 +96,11 @@ impl<D: teleop_drivers::traits::HapticDevice> RtLoop for MasterLoop<D> {
     }
 }
 
-/// Build the master loop on the configured haptic backend.
+/// Build the master loop on the configured haptic backend, its packets in
+/// this process's `session`.
 pub fn master(
     cfg: Arc<RunConfig>,
+    session: u64,
 ) -> impl FnOnce(&Node, f64) -> Result<MasterLoop<teleop_drivers::select::AnyHaptic>, String> {
     move |node, t0| {
         let s = &cfg.scenario;
@@ -101,6 +117,7 @@ pub fn master(
                 .map_err(e("master"))?,
             Direction::Down,
             SampleKind::Feedback,
+            session,
         );
         MasterLoop::new(
             s.master,
@@ -120,18 +137,23 @@ pub fn master(
                     .map_err(e("master"))?,
             },
             t0,
+            session,
         )
         .map_err(e("master"))
     }
 }
 
 /// What the virtual-environment loop hands back.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct VpSummary {
     /// Its counts.
     pub counts: VpCounts,
-    /// The `q(k)` frames' counts (decoded, refused by reason).
+    /// The `q(k)` frames' counts (decoded, refused by reason, round trips).
     pub link: ReceiverCounts,
+    /// This process's session: every feedback packet it sent carried it.
+    pub session: u64,
+    /// The master's sessions it saw.
+    pub sessions: SessionLedger,
     /// Watchdog trips.
     pub trips: u64,
     /// It started in its hold state, awaiting the operator's re-engage.
@@ -148,6 +170,8 @@ impl RtLoop for VpLoop {
         VpSummary {
             counts: self.counts(),
             link: self.link(),
+            session: self.session(),
+            sessions: *self.sessions(),
             trips: self.watchdog().trips(),
             start_held: self.start_held(),
         }
@@ -155,10 +179,12 @@ impl RtLoop for VpLoop {
 }
 
 /// Build the virtual-environment loop; `start_held`: it starts in its
-/// hold state, awaiting the operator's re-engage (see [`super::slave_starts_held`]).
+/// hold state, awaiting the operator's re-engage (see [`super::slave_starts_held`]); its packets in this
+/// process's `session`.
 pub fn virtual_point(
     cfg: Arc<RunConfig>,
     start_held: bool,
+    session: u64,
 ) -> impl FnOnce(&Node, f64) -> Result<VpLoop, String> {
     move |node, t0| {
         let ports = VpPorts {
@@ -167,6 +193,7 @@ pub fn virtual_point(
                     .map_err(e("virtual point"))?,
                 Direction::Up,
                 SampleKind::Position,
+                session,
             ),
             estimate_in: node
                 .subscriber(&streams::UAV_ESTIMATE)
@@ -185,7 +212,7 @@ pub fn virtual_point(
             start_held,
             ..VpSettings::of(&cfg.scenario)
         };
-        VpLoop::new(&settings, ports, t0).map_err(e("virtual point"))
+        VpLoop::new(&settings, ports, t0, session).map_err(e("virtual point"))
     }
 }
 
