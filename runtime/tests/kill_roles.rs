@@ -265,8 +265,7 @@ fn a_killed_slave_leaves_the_vehicle_to_its_failsafe_and_a_new_one_waits_for_ree
 /// last `q(k)` it had. The new master itself resumes: it reads the device,
 /// accepts the slave's feedback, and `master/state` is heard again.
 #[test]
-fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_master_after_reengage()
-{
+fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_master_after_reengage() {
     let r = kill_and_restart("master", None);
     let (log, tr) = (&r.log, &r.trace);
     let p = r.loops("plant");
@@ -283,7 +282,10 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_maste
     let m = r.restarted("master");
     let peers = s["peers"].as_array().unwrap();
     let own = &m["counts"]["master"]["sessions"]["own"];
-    assert_eq!(peers[1]["id"], own["id"], "the new master's session: {s}\n{own}");
+    assert_eq!(
+        peers[1]["id"], own["id"],
+        "the new master's session: {s}\n{own}"
+    );
     assert_ne!(peers[0]["id"], peers[1]["id"]);
     assert_eq!(peers[1]["received_before_first_accept"], 0, "{s}");
     let accepted = count(&peers[1], &["accepted"]);
@@ -295,7 +297,11 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_maste
         .unwrap_or_else(|| panic!("the slave never held\n{log}"));
     let mut speed: f64 = 0.0;
     for i in tr.rows(t[tripped], PRESS_AT) {
-        assert_ne!(link[i], 0.0, "engaged at {} s before the press\n{log}", t[i]);
+        assert_ne!(
+            link[i], 0.0,
+            "engaged at {} s before the press\n{log}",
+            t[i]
+        );
         // The trip's row is up to a row after the stop began; the sim's
         // link-loss check sees 0.012 m/s at SETTLE, these rows near 0.02:
         // judged from half a settling later.
@@ -312,7 +318,11 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_maste
         + sc.link.master_to_slave.delay.bounds().1
         + sc.watchdog.hold_after
         + sc.loops.virtual_point;
-    assert!(t[tripped] <= latest, "held at {} s, not by {latest} s", t[tripped]);
+    assert!(
+        t[tripped] <= latest,
+        "held at {} s, not by {latest} s",
+        t[tripped]
+    );
     // The UAV, given a second more to track the stopped point (Th. 4.1),
     // holds too: 0.03 m/s is 2.7x the 0.011 m/s measured.
     let uav = tr.max_norm3("v", t[tripped] + 1.5 * SETTLE + 1.0, PRESS_AT);
@@ -328,7 +338,10 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_maste
         .find(|&i| link[i] == 0.0)
         .unwrap_or_else(|| panic!("never re-engaged after the press\n{s}\n{log}"));
     let moved = tr.max_norm3("pd", t[engaged], RUN);
-    assert!(moved > 0.1, "re-engaged VP moved at most {moved} m/s\n{log}");
+    assert!(
+        moved > 0.1,
+        "re-engaged VP moved at most {moved} m/s\n{log}"
+    );
     assert!(count(&m, &["loops", "0", "cycles"]) > 4000, "{m}");
     let bad = count(&m, &["counts", "master", "bad_readings"]);
     assert!(bad < 100, "the new master lacked its device: {m}");

@@ -361,7 +361,8 @@ mod tests {
     /// without it they miss the force the books believed held from `x`.
     #[test]
     fn release_books_the_zero_force_exactly() {
-        let books = |m: &HapticMaster, q: &Vector3<f64>| m.spring_energy(q) + m.pending_dissipation();
+        let books =
+            |m: &HapticMaster, q: &Vector3<f64>| m.spring_energy(q) + m.pending_dissipation();
         let (q0, x, q1) = (
             Vector3::new(0.01, -0.02, 0.005),
             Vector3::new(0.013, -0.018, 0.004),

@@ -340,15 +340,20 @@ mod tests {
             ..state(x + 0.001)
         };
         // Before this device's first force: a stretch of an earlier master.
-        pub_state.publish(t_ns(T0), zero_since(T0 - DT, 0.01)).unwrap();
-        dev.write(T0 + DT, DT, &Vector3::new(0.5, 0.0, 0.0)).unwrap();
+        pub_state
+            .publish(t_ns(T0), zero_since(T0 - DT, 0.01))
+            .unwrap();
+        dev.write(T0 + DT, DT, &Vector3::new(0.5, 0.0, 0.0))
+            .unwrap();
         assert_eq!(dev.read(T0 + DT, DT).unwrap().released_at, None);
         pub_state
             .publish(t_ns(T0 + 2.0 * DT), zero_since(T0 - DT, 0.01))
             .unwrap();
         assert_eq!(dev.read(T0 + 2.0 * DT, DT).unwrap().released_at, None);
         // The force applied, then a stretch without it after the write.
-        pub_state.publish(t_ns(T0 + 3.0 * DT), state(0.015)).unwrap();
+        pub_state
+            .publish(t_ns(T0 + 3.0 * DT), state(0.015))
+            .unwrap();
         assert_eq!(dev.read(T0 + 3.0 * DT, DT).unwrap().released_at, None);
         pub_state
             .publish(t_ns(T0 + 5.0 * DT), zero_since(T0 + 4.0 * DT, 0.02))

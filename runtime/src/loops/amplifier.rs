@@ -114,7 +114,8 @@ mod tests {
             Some((1.0 + 3.0 * T, q(0.02))),
             "the first zero step"
         );
-        assert_eq!(a.stale_steps(), 2);
+        // The step before any command counts too.
+        assert_eq!(a.stale_steps(), 3);
         // A newer command: applied, the stretch without force is over.
         a.take(1.0 + 5.0 * T, 8, Some(f));
         assert_eq!(a.force_at(1.0 + 5.0 * T, &q(0.03)), f);

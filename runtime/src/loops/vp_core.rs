@@ -199,6 +199,7 @@ impl VpCore {
                 Ok(Admission::Switched { .. }) => {
                     // The master restarted: its numbers start again, and
                     // nothing moves until the operator re-engages.
+                    self.gate = SequenceGate::new();
                     self.watchdog.peer_restarted(t);
                     true
                 }

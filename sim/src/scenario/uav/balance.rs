@@ -131,8 +131,14 @@ mod tests {
         b.sample(&at(0.010, 0.0, 0.05, 0.0));
         // Then the books gain 4 mJ the operator never paid: a leak.
         b.sample(&at(0.010, 0.004, 0.05, 0.0));
-        assert!((b.min_from_start() - 0.0).abs() < 1e-15, "hidden from the start");
-        assert!((b.worst_interval() + 0.004).abs() < 1e-15, "seen on its interval");
+        assert!(
+            (b.min_from_start() - 0.0).abs() < 1e-15,
+            "hidden from the start"
+        );
+        assert!(
+            (b.worst_interval() + 0.004).abs() < 1e-15,
+            "seen on its interval"
+        );
     }
 
     #[test]

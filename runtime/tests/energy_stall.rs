@@ -1,0 +1,106 @@
+//! The storage inequality (4.39) in `teleop run` through an injected stall
+//! of the master thread (`[faults] stall`): while the master sleeps, the
+//! plant's simulated amplifier lets go of the stale force after
+//! `HOLD_PERIODS` servo periods and says where the tip was when it did;
+//! the master's next tick books the rest of that period as zero force
+//! (`HapticMaster::release`), so the books stay exact and the per-sample
+//! check with PSPM's pending term passes with the rt tolerance. The
+//! counterpart: the same stall with an amplifier that does not say where
+//! it let go (`silent_amplifier`, as a real amplifier's watchdog is not
+//! observable) leaves the books assuming the force held through the
+//! stall, and the same check fails on that leak. Nothing here asserts a
+//! duration of the host: the stall is a sleep the loop counts as missed
+//! periods, and the checks are on what the run booked.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::{check, json, output_text, teleop};
+
+/// The stall: the master's thread sleeps 60 ms once, 3 s into the run,
+/// while the scripted operator pushes against the coupling spring (from
+/// 2 s). 60 periods at 1 kHz: 24 times the amplifier's hold.
+const STALL: &str = "[faults]\nstall = [{ loop = \"master\", at = 3.0, ms = 60.0 }]\n";
+
+/// Runs 5 s of the default scenario with `faults`; the report directory,
+/// the exit status's code and the log.
+fn run(name: &str, faults: &str) -> (PathBuf, Option<i32>, String) {
+    let dir = common::scratch("stall", name);
+    let cfg = dir.join("run.toml");
+    std::fs::write(&cfg, faults).unwrap();
+    let out = Command::new(teleop())
+        .args(["run", "--duration", "5s", "--namespace"])
+        .arg(format!("teleop-stall-{}-{name}", std::process::id()))
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let out_dir = dir.join("out");
+    (out_dir, out.status.code(), output_text(&out))
+}
+
+fn figure(summary: &serde_json::Value, name: &str) -> f64 {
+    summary["figures"][name]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no figure {name}: {summary}"))
+}
+
+/// The stall happened as injected: the master missed its periods, and the
+/// plant's amplifier let go of the stale force.
+fn stalled(out: &Path, log: &str) -> (u64, u64) {
+    let loops = json(&out.join("loops.json"));
+    let master = loops["loops"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["name"] == "master")
+        .unwrap_or_else(|| panic!("no master loop: {loops}"));
+    let missed = master["missed"].as_u64().unwrap();
+    let stale = loops["counts"]["plant"]["stale_force_ticks"]
+        .as_u64()
+        .unwrap();
+    // 60 ms asleep: at least 55 periods missed and 55 plant steps without
+    // a force (the hold takes 2.5 of them).
+    assert!(missed >= 55, "master missed {missed}\n{log}");
+    assert!(stale >= 55, "stale force ticks {stale}\n{log}");
+    (missed, stale)
+}
+
+#[test]
+fn a_stalled_master_is_booked_and_the_storage_inequality_holds() {
+    let (out, code, log) = run("booked", STALL);
+    assert_eq!(code, Some(0), "{log}");
+    let (missed, stale) = stalled(&out, &log);
+    let summary = json(&out.join("summary.json"));
+    common::passed(
+        &summary,
+        &["passivity_margin_J", "storage_margin_J", "pspm_deficit_J"],
+        &log,
+    );
+    let releases = figure(&summary, "master_device_releases");
+    assert!(releases >= 1.0, "no release booked\n{log}");
+    let storage = check(&summary, "storage_margin_J")["value"].as_f64().unwrap();
+    println!(
+        "master stall booked: {missed} periods missed, {stale} plant steps without force, {releases} releases, storage margin {storage:e} J"
+    );
+}
+
+#[test]
+fn with_a_silent_amplifier_the_same_stall_fails_the_storage_check() {
+    let faults = format!("{STALL}silent_amplifier = true\n");
+    let (out, code, log) = run("silent", &faults);
+    stalled(&out, &log);
+    let summary = json(&out.join("summary.json"));
+    let storage = check(&summary, "storage_margin_J");
+    assert_eq!(storage["passed"], false, "{storage}\n{log}");
+    assert_eq!(code, Some(1), "a failing check exits 1\n{log}");
+    assert_eq!(figure(&summary, "master_device_releases"), 0.0);
+    println!(
+        "master stall, silent amplifier: storage margin {} J (bound {})",
+        storage["value"], storage["bound"]
+    );
+}
