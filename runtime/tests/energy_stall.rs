@@ -83,7 +83,9 @@ fn a_stalled_master_is_booked_and_the_storage_inequality_holds() {
     );
     let releases = figure(&summary, "master_device_releases");
     assert!(releases >= 1.0, "no release booked\n{log}");
-    let storage = check(&summary, "storage_margin_J")["value"].as_f64().unwrap();
+    let storage = check(&summary, "storage_margin_J")["value"]
+        .as_f64()
+        .unwrap();
     println!(
         "master stall booked: {missed} periods missed, {stale} plant steps without force, {releases} releases, storage margin {storage:e} J"
     );

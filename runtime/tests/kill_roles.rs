@@ -288,8 +288,10 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_maste
     );
     assert_ne!(peers[0]["id"], peers[1]["id"]);
     assert_eq!(peers[1]["received_before_first_accept"], 0, "{s}");
+    // About 100 arrive from a new master of 5 s at 5 ms with 90 % loss:
+    // half of that, five standard deviations below.
     let accepted = count(&peers[1], &["accepted"]);
-    assert!(accepted > 100, "{s}");
+    assert!(accepted > 50, "{s}");
     let (t, link) = (tr.col("t"), tr.col("link_state"));
     let tripped = tr
         .rows(KILL_AT, RUN)

@@ -51,6 +51,12 @@ const CASES: &[(&str, &str, &str, &str)] = &[
         "force limit 0.2 N, empty reservoir",
     ),
     (
+        "uav_teleop",
+        "storage_margin_J",
+        "[master]\nuse_pspm = false\n",
+        "PSPM off (the delayed coupling's leak: -0.044 J at seed 1)",
+    ),
+    (
         "wmr_fig5_3_pspm",
         "disturbance_decay_ratio",
         NO_PSPM,
