@@ -446,32 +446,38 @@ pub fn check_steps(r: &StepReport, cfg: &CheckConfig) -> Vec<Verdict> {
     v
 }
 
-/// The IPC part's checks: typed topic vs raw iceoryx2 at p50.
+/// The IPC part's checks: typed topic vs raw iceoryx2 at p50, each the
+/// mean of its two ABBA halves' medians.
 pub fn check_ipc(r: &IpcReport, cfg: &CheckConfig) -> Vec<Verdict> {
     let mut v = Vec::new();
     for pacing in [Pacing::Paced, Pacing::BackToBack] {
         for waiting in [Waiting::BusyPoll, Waiting::Event] {
             let name = format!("ipc {pacing:?} {waiting:?} typed topic p50 vs raw iceoryx2");
-            let typed = r.find(Transport::Topic, waiting, pacing);
-            let raw = r.find(Transport::RawIceoryx2, waiting, pacing);
-            let (Some(typed), Some(raw)) = (typed, raw) else {
+            let typed: Vec<_> = r.runs(Transport::Topic, waiting, pacing).collect();
+            if typed.is_empty()
+                || r.runs(Transport::RawIceoryx2, waiting, pacing)
+                    .next()
+                    .is_none()
+            {
                 v.push(Verdict::skip(name, "not measured".into()));
                 continue;
-            };
-            if typed.rx.latency.count == 0 {
-                let why = typed.error.clone().unwrap_or_else(|| "no samples".into());
+            }
+            let Some(t) = r.p50(Transport::Topic, waiting, pacing) else {
+                let why = typed
+                    .iter()
+                    .find_map(|c| c.error.clone())
+                    .unwrap_or_else(|| "no samples".into());
                 v.push(Verdict::fail(name, format!("typed topic: {why}")));
                 continue;
-            }
-            if raw.rx.latency.count == 0 {
+            };
+            let Some(b) = r.p50(Transport::RawIceoryx2, waiting, pacing) else {
                 v.push(Verdict::skip(name, "no raw iceoryx2 samples".into()));
                 continue;
-            }
-            let (t, b) = (typed.rx.latency.p50 as f64, raw.rx.latency.p50 as f64);
+            };
             let bound = b * cfg.typed_vs_raw_ratio + cfg.typed_vs_raw_margin_us * 1e3;
             v.push(Verdict::new(
                 name,
-                format!("{:.2} µs vs {:.2} µs", t / 1e3, b / 1e3),
+                format!("{:.2} µs vs {:.2} µs (ABBA means)", t / 1e3, b / 1e3),
                 format!(
                     "{:.2} µs = raw x {} + {} µs",
                     bound / 1e3,

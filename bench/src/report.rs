@@ -254,16 +254,23 @@ fn ipc_md(md: &mut String, r: &IpcReport) {
         if c.tx.echo_timeouts > 0 {
             note.push_str(&format!(" {} echo timeouts", c.tx.echo_timeouts));
         }
+        let half = match c.case.block {
+            0 => String::new(),
+            k => format!(" (ABBA half {k})"),
+        };
         let _ = writeln!(
             md,
-            "| {pacing} | {waiting} | {} | {} | {} | {} |",
+            "| {pacing} | {waiting} | {}{half} | {} | {} | {} |",
             c.case.transport.label(),
             row(&c.rx.latency),
             c.rx.gaps,
             note.trim()
         );
     }
-    let _ = writeln!(md, "\nRatios at p50 (same run):\n");
+    let _ = writeln!(
+        md,
+        "\nRatios at p50 (same run; typed and raw: the mean of their ABBA halves):\n"
+    );
     let _ = writeln!(
         md,
         "| pacing | receiver | typed / raw iceoryx2 | UDP / raw iceoryx2 | crossbeam / raw iceoryx2 |"
@@ -271,7 +278,7 @@ fn ipc_md(md: &mut String, r: &IpcReport) {
     let _ = writeln!(md, "|---|---|---|---|---|");
     for pacing in [Pacing::Paced, Pacing::BackToBack] {
         for waiting in [Waiting::BusyPoll, Waiting::Event] {
-            let p50 = |t| r.find(t, waiting, pacing).map_or(0, |c| c.rx.latency.p50);
+            let p50 = |t| r.p50(t, waiting, pacing).map_or(0, |p| p.round() as u64);
             let raw = p50(Transport::RawIceoryx2);
             let _ = writeln!(
                 md,

@@ -348,6 +348,14 @@ fn a_killed_master_leaves_zero_force_and_a_held_slave_that_follows_the_new_maste
     let bad = count(&m, &["counts", "master", "bad_readings"]);
     assert!(bad < 100, "the new master lacked its device: {m}");
     assert!(count(&m, &["counts", "master", "accepted"]) > 10, "{m}");
+    // The new master's books (its own reservoir) are checked from their
+    // own start: the recorder's energy checks pass across the restart.
+    assert_eq!(fig(&r.summary, "energy_books"), 2.0, "{log}");
+    common::passed(
+        &r.summary,
+        &["passivity_margin_J", "storage_margin_J", "pspm_deficit_J"],
+        log,
+    );
     let silent = fig(&r.summary, "recorder_silent_s_master_state");
     assert!(
         (1.8..3.5).contains(&silent),
@@ -387,6 +395,13 @@ fn a_killed_plant_leaves_the_loops_in_their_safe_states_and_a_new_one_is_flown_a
     );
     let p = r.restarted("plant");
     assert!(count(&p, &["cleaned_dead_nodes"]) >= 1, "{p}");
+    // The new device (its own port integral) starts new books.
+    assert_eq!(fig(&r.summary, "energy_books"), 2.0, "{log}");
+    common::passed(
+        &r.summary,
+        &["passivity_margin_J", "storage_margin_J", "pspm_deficit_J"],
+        log,
+    );
     let silent = fig(&r.summary, "recorder_silent_s_uav_truth");
     assert!(
         (1.8..3.5).contains(&silent),
@@ -473,6 +488,12 @@ fn a_killed_recorder_leaves_the_loops_on_time_and_a_new_one_records() {
         assert!(md.contains(&format!("| {l} |")), "{l} missing:\n{md}");
     }
     assert!(md.contains("No stream fell silent."), "{md}");
+    // Its energy books begin at its first paired sample, mid-run.
+    common::passed(
+        &r.summary,
+        &["passivity_margin_J", "storage_margin_J", "pspm_deficit_J"],
+        log,
+    );
     println!(
         "recorder killed: {}; the new recorder wrote {rows} rows",
         seen.join(", ")

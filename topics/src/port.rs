@@ -87,11 +87,11 @@ pub struct SubscriberStats {
     /// Samples skipped by the sender's numbering: dropped by safe
     /// overflow (this reader was too slow) or never delivered.
     pub gaps: u64,
-    /// Samples whose number was not above the last one seen (out of
-    /// order or repeated). Never expected from iceoryx2.
+    /// Samples whose number repeated the last one seen. Never expected
+    /// from iceoryx2.
     pub out_of_order: u64,
-    /// Times the numbering restarted at 1: the publisher's process was
-    /// restarted.
+    /// Times the numbering went back: the publisher's process was
+    /// restarted (iceoryx2 delivers one publisher's samples in order).
     pub restarts: u64,
     /// Receive calls that failed.
     pub failures: u64,
@@ -154,9 +154,12 @@ impl<T: Stamped> Subscriber<T> {
 
     fn account(&mut self, seq: u64) {
         self.stats.received += 1;
-        if seq == 1 && self.last_seq > 1 {
+        if seq < self.last_seq {
+            // Numbered lower: a new publisher process, which numbers from
+            // 1 (its first samples may have gone before this subscriber
+            // connected to it).
             self.stats.restarts += 1;
-        } else if seq <= self.last_seq {
+        } else if seq == self.last_seq {
             self.stats.out_of_order += 1;
             return;
         } else if self.last_seq > 0 {

@@ -77,6 +77,22 @@ fn a_restarted_publisher_is_seen_as_a_restart_not_as_stale() {
     assert_eq!(s.latest().unwrap().unwrap().header.seq, 1);
     assert_eq!(s.stats().restarts, 1);
     assert_eq!(s.stats().out_of_order, 0);
+    // A third publisher whose first samples this subscriber missed (its
+    // buffer of 4 overflowed: it sees 3-6 of 6, after 8 of the second
+    // publisher): still a restart, not 4 samples out of order.
+    for _ in 0..7 {
+        p.publish(2, Default::default()).unwrap();
+    }
+    assert_eq!(s.latest().unwrap().unwrap().header.seq, 8);
+    drop(p);
+    let mut p = node.publisher(&streams::UAV_CMD).unwrap();
+    for _ in 0..6 {
+        p.publish(3, Default::default()).unwrap();
+    }
+    assert_eq!(s.receive().unwrap().unwrap().header.seq, 3);
+    assert_eq!(s.latest().unwrap().unwrap().header.seq, 6);
+    assert_eq!(s.stats().restarts, 2);
+    assert_eq!(s.stats().out_of_order, 0);
 }
 
 #[test]

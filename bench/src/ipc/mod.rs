@@ -91,7 +91,16 @@ pub struct Case {
     pub samples: u64,
     /// Unmeasured messages first.
     pub warmup: u64,
+    /// 0: the combination's one run. 1 or 2: one of the two halves of the
+    /// typed-topic and raw-iceoryx2 runs, measured in the order typed 1,
+    /// raw 1, raw 2, typed 2 (ABBA), so a load that drifts over the part
+    /// weighs on both alike and their comparison is fair.
+    #[serde(default)]
+    pub block: u32,
 }
+
+/// The transports measured in ABBA halves against each other.
+pub const PAIRED: [Transport; 2] = [Transport::Topic, Transport::RawIceoryx2];
 
 /// One case's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -116,11 +125,27 @@ pub struct IpcReport {
 }
 
 impl IpcReport {
-    /// The result of one combination, if measured.
-    pub fn find(&self, t: Transport, w: Waiting, p: Pacing) -> Option<&CaseResult> {
+    /// The runs of one combination (two ABBA halves for [`PAIRED`], else
+    /// one), in run order.
+    pub fn runs(&self, t: Transport, w: Waiting, p: Pacing) -> impl Iterator<Item = &CaseResult> {
         self.cases
             .iter()
-            .find(|c| c.case.transport == t && c.case.waiting == w && c.case.pacing == p)
+            .filter(move |c| c.case.transport == t && c.case.waiting == w && c.case.pacing == p)
+    }
+
+    /// The combination's median latency \[ns\]: the mean of its runs'
+    /// medians. `None` if it was not measured or a run has no samples.
+    pub fn p50(&self, t: Transport, w: Waiting, p: Pacing) -> Option<f64> {
+        let mut n = 0u32;
+        let mut sum = 0.0;
+        for c in self.runs(t, w, p) {
+            if c.rx.latency.count == 0 {
+                return None;
+            }
+            n += 1;
+            sum += c.rx.latency.p50 as f64;
+        }
+        (n > 0).then(|| sum / f64::from(n))
     }
 }
 
@@ -297,23 +322,25 @@ pub fn cases(cfg: &IpcConfig, quick: bool) -> Vec<Case> {
     let mut v = Vec::new();
     for pacing in [Pacing::Paced, Pacing::BackToBack] {
         for waiting in [Waiting::BusyPoll, Waiting::Event] {
-            for transport in [
-                Transport::Topic,
-                Transport::RawIceoryx2,
-                Transport::Crossbeam,
-                Transport::Udp,
-                Transport::Zenoh,
-            ] {
-                v.push(Case {
-                    transport,
-                    waiting,
-                    pacing,
-                    samples: match pacing {
-                        Pacing::Paced => n.paced,
-                        Pacing::BackToBack => n.back_to_back,
-                    },
-                    warmup: cfg.warmup,
-                });
+            let samples = match pacing {
+                Pacing::Paced => n.paced,
+                Pacing::BackToBack => n.back_to_back,
+            };
+            let case = |transport, block, samples| Case {
+                transport,
+                waiting,
+                pacing,
+                samples,
+                warmup: cfg.warmup,
+                block,
+            };
+            let half = samples.div_ceil(2);
+            let [typed, raw] = PAIRED;
+            for (t, block) in [(typed, 1), (raw, 1), (raw, 2), (typed, 2)] {
+                v.push(case(t, block, half));
+            }
+            for t in [Transport::Crossbeam, Transport::Udp, Transport::Zenoh] {
+                v.push(case(t, 0, samples));
             }
         }
     }
@@ -323,7 +350,18 @@ pub fn cases(cfg: &IpcConfig, quick: bool) -> Vec<Case> {
 /// Runs the part.
 pub fn run(cfg: &BenchConfig, quick: bool) -> IpcReport {
     let mut out = Vec::new();
-    for (i, case) in cases(&cfg.ipc, quick).into_iter().enumerate() {
+    let all = cases(&cfg.ipc, quick);
+    // The part's first child starts cold (page cache, iceoryx2's shared
+    // memory, an idle CPU's clock): the first ABBA half measured 70 µs
+    // against its second half's 37 µs. One short run first, not measured.
+    if let Some(first) = all.first() {
+        let warm = Case {
+            samples: cfg.ipc.warmup,
+            ..*first
+        };
+        let _ = run_case(&warm, cfg, "warm");
+    }
+    for (i, case) in all.into_iter().enumerate() {
         if case.transport == Transport::Zenoh {
             out.push(CaseResult {
                 case,

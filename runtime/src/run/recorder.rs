@@ -155,6 +155,10 @@ pub fn record(
         vp: None,
         storage_margin: 0.0,
         port_margin: e0,
+        publisher_restarts: [0; 2],
+        // The books begin at the first paired sample: a recorder started
+        // mid-run (restarted) sees the loops' books from there.
+        new_books: true,
         diag: BTreeMap::new(),
         watches: Watches::new(cfg),
         began: false,
@@ -216,6 +220,10 @@ struct Recorder<'a> {
     vp: Option<VpState>,
     storage_margin: f64,
     port_margin: f64,
+    /// The numbering restarts seen of `haptic/state` and `master/state`.
+    publisher_restarts: [u64; 2],
+    /// The next paired sample starts new energy books.
+    new_books: bool,
     diag: BTreeMap<String, LoopDiag>,
     watches: Watches,
     /// The first row is written.
@@ -291,6 +299,7 @@ impl Recorder<'_> {
         while let Ok(Some(h)) = p.haptic.receive() {
             self.log(&h);
             self.heard(Watches::HAPTIC, h.header.t_ns);
+            self.new_books |= self.new_publisher(p.haptic.stats().restarts, 0);
             keep(&mut self.haptic, h);
         }
         while let Ok(Some(i)) = p.inputs.receive() {
@@ -299,6 +308,7 @@ impl Recorder<'_> {
         while let Ok(Some(m)) = p.master.receive() {
             self.log(&m);
             self.heard(Watches::MASTER, m.header.t_ns);
+            self.new_books |= self.new_publisher(p.master.stats().restarts, 1);
             self.pair(&m);
             self.master_counts(&m);
             keep(&mut self.masters, m);
@@ -337,6 +347,14 @@ impl Recorder<'_> {
             };
             self.vp = Some(v);
         }
+    }
+
+    /// Whether the publisher of `haptic/state` (`which` 0: the device's
+    /// plant) or `master/state` (1: the master) is a new process since the
+    /// last look, from the stream's count of numbering restarts.
+    fn new_publisher(&mut self, restarts: u64, which: usize) -> bool {
+        let seen = std::mem::replace(&mut self.publisher_restarts[which], restarts);
+        restarts != seen
     }
 
     /// A sample of stream `i` stamped `t_ns`; the first sample of any
@@ -380,7 +398,13 @@ impl Recorder<'_> {
             energy: m.energy,
             pending: m.pending_dissipation,
         };
-        self.storage_margin = self.tally.balance.sample(&books);
+        // A new master (its own reservoir) or a new device (its own port
+        // integral) starts new books: each is checked from its own start.
+        self.storage_margin = if std::mem::take(&mut self.new_books) {
+            self.tally.balance.restart(&books)
+        } else {
+            self.tally.balance.sample(&books)
+        };
         self.port_margin = h.port_energy + self.e0 - m.energy - m.pending_dissipation;
     }
 

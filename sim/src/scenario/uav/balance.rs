@@ -34,6 +34,8 @@ pub struct BooksSample {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Balance {
     initial: f64,
+    port0: f64,
+    segments: u64,
     peak: f64,
     worst_interval: f64,
     min_margin: f64,
@@ -54,6 +56,8 @@ impl Balance {
     pub fn new(initial: f64) -> Self {
         Self {
             initial,
+            port0: 0.0,
+            segments: 1,
             peak: 0.0,
             worst_interval: 0.0,
             min_margin: f64::INFINITY,
@@ -63,10 +67,38 @@ impl Balance {
         }
     }
 
+    /// The books start again at `s` (a new master process with its own
+    /// reservoir, or a new device with its own port integral): `m` is 0
+    /// there, and from then on (4.39) and Th. 4.2 i) are checked from `s`
+    /// as from a start. The worst values so far are kept; an interval
+    /// that spans the restart is not checked (the two books share
+    /// nothing). Returns `m = 0`.
+    pub fn restart(&mut self, s: &BooksSample) -> f64 {
+        self.initial = Self::books(s);
+        self.port0 = s.port;
+        self.peak = 0.0;
+        if self.samples > 0 {
+            self.segments += 1;
+        }
+        self.sample(s)
+    }
+
+    /// How many books the run had: 1, plus one per [`restart`](Self::restart)
+    /// after the first sample (a restart at the first sample begins the
+    /// books there).
+    pub fn segments(&self) -> u64 {
+        self.segments
+    }
+
+    fn books(s: &BooksSample) -> f64 {
+        s.device + s.spring + s.energy + s.pending
+    }
+
     /// Add one tick's figures; returns `m(t)`.
     pub fn sample(&mut self, s: &BooksSample) -> f64 {
-        let books = s.device + s.spring + s.energy + s.pending;
-        self.margin = s.port - (books - self.initial);
+        let books = Self::books(s);
+        let port = s.port - self.port0;
+        self.margin = port - (books - self.initial);
         self.peak = self.peak.max(self.margin);
         self.worst_interval = self.worst_interval.min(self.margin - self.peak);
         self.min_margin = self.min_margin.min(self.margin);
@@ -74,7 +106,7 @@ impl Balance {
         // ∫fᵀq̇ ≥ −(V_m(0) + E(0) − E(t) − P(t)).
         self.min_port = self
             .min_port
-            .min(s.port + self.initial - s.energy - s.pending);
+            .min(port + self.initial - s.energy - s.pending);
         self.samples += 1;
         self.margin
     }
@@ -139,6 +171,36 @@ mod tests {
             (b.worst_interval() + 0.004).abs() < 1e-15,
             "seen on its interval"
         );
+    }
+
+    /// A new master's books (a full reservoir again) after a leak-free
+    /// first one: without the restart the jump in `E` is a 40 mJ
+    /// shortfall; with it both books are checked from their own start,
+    /// and a leak in the second still shows.
+    #[test]
+    fn a_restart_checks_each_books_from_its_own_start() {
+        for restarted in [false, true] {
+            let mut b = Balance::new(0.05);
+            b.sample(&at(0.0, 0.0, 0.05, 0.0));
+            b.sample(&at(0.040, 0.0, 0.01, 0.0));
+            let fresh = at(0.042, 0.0, 0.05, 0.0);
+            if restarted {
+                assert_eq!(b.restart(&fresh), 0.0);
+                assert_eq!(b.segments(), 2);
+            } else {
+                b.sample(&fresh);
+            }
+            let shortfall = b.worst_interval();
+            if restarted {
+                assert!(shortfall.abs() < 1e-15, "{shortfall}");
+                assert!((b.port_margin() - 0.0).abs() < 1e-15);
+                // A 4 mJ leak in the new books.
+                b.sample(&at(0.042, 0.004, 0.05, 0.0));
+                assert!((b.worst_interval() + 0.004).abs() < 1e-15);
+            } else {
+                assert!((shortfall + 0.038).abs() < 1e-15, "{shortfall}");
+            }
+        }
     }
 
     #[test]

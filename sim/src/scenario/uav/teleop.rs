@@ -705,6 +705,11 @@ pub fn report(
         "storage_margin_from_start_J",
         tally.balance.min_from_start(),
     );
+    if tally.balance.segments() > 1 {
+        // A restarted master or device process (rt): each of its books
+        // was checked from its own start.
+        summary.figure("energy_books", tally.balance.segments() as f64);
+    }
     match tally.pspm_deficit {
         Some(d) if cfg.master.use_pspm => summary.at_most(
             "pspm_deficit_J",
