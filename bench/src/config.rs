@@ -129,7 +129,7 @@ impl Default for IpcConfig {
                     back_to_back: 100_000,
                 },
                 quick: IpcSamples {
-                    paced: 500,
+                    paced: 1_000,
                     back_to_back: 3_000,
                 },
             },
