@@ -30,6 +30,10 @@ pub struct Inject {
     /// `link=MS`: the e2e part's master-to-slave link delays every packet
     /// by this many milliseconds instead of 0.
     pub link_delay_ms: u64,
+    /// `typed=US`: the IPC part's typed-topic receiver busy-waits this many
+    /// µs after each message before it reads the arrival clock, as a typed
+    /// layer that much slower than raw iceoryx2 would deliver.
+    pub typed_us: u64,
 }
 
 /// A `--inject` word that is not one of the faults.
@@ -40,7 +44,7 @@ impl fmt::Display for InjectError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "bad --inject `{}`: expected stall=US/N, double or link=MS",
+            "bad --inject `{}`: expected stall=US/N, double, link=MS or typed=US",
             self.0
         )
     }
@@ -49,7 +53,8 @@ impl fmt::Display for InjectError {
 impl std::error::Error for InjectError {}
 
 impl Inject {
-    /// Parses the `--inject` words (`stall=500/10`, `double`, `link=40`).
+    /// Parses the `--inject` words (`stall=500/10`, `double`, `link=40`,
+    /// `typed=20`).
     pub fn parse<S: AsRef<str>>(words: &[S]) -> Result<Self, InjectError> {
         let mut i = Inject::default();
         for w in words {
@@ -68,6 +73,9 @@ impl Inject {
                 }
                 Some(("link", v)) => {
                     i.link_delay_ms = v.trim().parse().map_err(|_| bad())?;
+                }
+                Some(("typed", v)) => {
+                    i.typed_us = v.trim().parse().map_err(|_| bad())?;
                 }
                 _ => return Err(bad()),
             }
@@ -117,6 +125,12 @@ impl fmt::Display for Inject {
                 self.link_delay_ms, self.link_delay_ms
             ));
         }
+        if self.typed_us > 0 {
+            w.push(format!(
+                "typed={} (the typed topic's receiver {} µs slower)",
+                self.typed_us, self.typed_us
+            ));
+        }
         if w.is_empty() {
             f.write_str("none")
         } else {
@@ -131,14 +145,15 @@ mod tests {
 
     #[test]
     fn parses_the_faults() {
-        let i = Inject::parse(&["stall=500/10", "double", "link=40"]).unwrap();
+        let i = Inject::parse(&["stall=500/10", "double", "link=40", "typed=20"]).unwrap();
         assert_eq!(
             i,
             Inject {
                 stall_us: 500,
                 stall_every: 10,
                 double: true,
-                link_delay_ms: 40
+                link_delay_ms: 40,
+                typed_us: 20,
             }
         );
         assert!(Inject::parse::<&str>(&[]).unwrap().is_none());
@@ -148,6 +163,7 @@ mod tests {
             "stall=5/x",
             "slow",
             "link=",
+            "typed=x",
             "double=1",
         ] {
             assert!(Inject::parse(&[bad]).is_err(), "{bad}");

@@ -1,7 +1,7 @@
 //! `teleop-bench`: wake-up jitter, IPC latency, step cost and simulator
 //! speed, each against a baseline measured in the same run.
 //!
-//! `teleop-bench [--quick] [--check] [--out DIR] [--config FILE] [--parts jitter,ipc,step,rtf,e2e] [--inject stall=US/N,double,link=MS]`
+//! `teleop-bench [--quick] [--check] [--out DIR] [--config FILE] [--parts jitter,ipc,step,rtf,e2e] [--inject stall=US/N,double,link=MS,typed=US]`
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -38,7 +38,8 @@ struct Cli {
     /// Faults put into what is measured, to show a check failing,
     /// comma-separated: stall=US/N (the executor's loop body busy-waits US
     /// µs every N-th cycle), double (each body starts twice as late as its
-    /// wake-up), link=MS (the e2e link delays packets MS ms).
+    /// wake-up), link=MS (the e2e link delays packets MS ms), typed=US
+    /// (the typed topic's receiver is US µs slower).
     #[arg(long, value_delimiter = ',')]
     inject: Vec<String>,
     /// Print the documented default configuration and exit.

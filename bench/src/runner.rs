@@ -107,7 +107,7 @@ pub fn run(opts: &Options) -> Report {
     let cfg = &opts.config;
     let started = utc(unix_now());
     let jitter = has(Part::Jitter).then(|| jitter::run(cfg, opts.quick, &opts.out, opts.inject));
-    let ipc = has(Part::Ipc).then(|| ipc::run(cfg, opts.quick));
+    let ipc = has(Part::Ipc).then(|| ipc::run(cfg, opts.quick, opts.inject));
     let step = has(Part::Step).then(|| {
         eprintln!("step: the control laws");
         step::run(&cfg.step, opts.quick)

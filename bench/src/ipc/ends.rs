@@ -116,6 +116,13 @@ pub fn receive<R: Rx, E: Tx>(
     loop {
         match rx.next(case.waiting, SLICE) {
             Ok(Some(m)) => {
+                if case.rx_delay_ns > 0 {
+                    // Injected fault only (`--inject typed=US`).
+                    let until = clock.now() + case.rx_delay_ns;
+                    while clock.now() < until {
+                        std::hint::spin_loop();
+                    }
+                }
                 let now = clock.now();
                 if m.stop {
                     break;

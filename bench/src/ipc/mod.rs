@@ -24,6 +24,7 @@ pub use transport::{Msg, PAYLOAD_BYTES, Rx, Tx};
 
 use crate::child::{self, ChildError, Running};
 use crate::config::{BenchConfig, IpcConfig};
+use crate::inject::Inject;
 use ends::{failed_rx, failed_tx};
 use transport::{
     CHANNEL_CAPACITY, ChannelRx, ChannelTx, RawRx, RawTx, TopicEchoRx, TopicEchoTx, TopicRx,
@@ -97,6 +98,10 @@ pub struct Case {
     /// weighs on both alike and their comparison is fair.
     #[serde(default)]
     pub block: u32,
+    /// Injected fault (`--inject typed=US`): the receiver busy-waits this
+    /// long after each message before it reads the arrival clock \[ns\].
+    #[serde(default)]
+    pub rx_delay_ns: u64,
 }
 
 /// The transports measured in ABBA halves against each other.
@@ -333,6 +338,7 @@ pub fn cases(cfg: &IpcConfig, quick: bool) -> Vec<Case> {
                 samples,
                 warmup: cfg.warmup,
                 block,
+                rx_delay_ns: 0,
             };
             let half = samples.div_ceil(2);
             let [typed, raw] = PAIRED;
@@ -347,10 +353,13 @@ pub fn cases(cfg: &IpcConfig, quick: bool) -> Vec<Case> {
     v
 }
 
-/// Runs the part.
-pub fn run(cfg: &BenchConfig, quick: bool) -> IpcReport {
+/// Runs the part; `inject.typed_us` slows the typed topic's receiver.
+pub fn run(cfg: &BenchConfig, quick: bool, inject: Inject) -> IpcReport {
     let mut out = Vec::new();
-    let all = cases(&cfg.ipc, quick);
+    let mut all = cases(&cfg.ipc, quick);
+    for c in all.iter_mut().filter(|c| c.transport == Transport::Topic) {
+        c.rx_delay_ns = inject.typed_us * 1000;
+    }
     // The part's first child starts cold (page cache, iceoryx2's shared
     // memory, an idle CPU's clock): the first ABBA half measured 70 µs
     // against its second half's 37 µs. One short run first, not measured.
