@@ -34,6 +34,8 @@ pub struct StreamWatch {
     name: &'static str,
     after_ns: u64,
     last_ns: Option<u64>,
+    /// When the first row looked at the stream.
+    first_row_ns: Option<u64>,
     since: Option<f64>,
     spans: Vec<Silence>,
 }
@@ -45,6 +47,7 @@ impl StreamWatch {
             name,
             after_ns: (after * 1e9).round() as u64,
             last_ns: None,
+            first_row_ns: None,
             since: None,
             spans: Vec::new(),
         }
@@ -67,9 +70,14 @@ impl StreamWatch {
     }
 
     /// The row at trace time `t` (read at `now_ns`): opens or closes a
-    /// silence; returns whether the stream is live.
+    /// silence; returns whether the stream is live. A stream not heard yet
+    /// is silent only once its threshold has passed since the first row
+    /// (a recorder that starts between two samples of a 50 Hz stream has
+    /// not missed it).
     pub fn row(&mut self, t: f64, now_ns: u64) -> bool {
-        let live = self.live(now_ns);
+        let first = *self.first_row_ns.get_or_insert(now_ns);
+        let waiting = !self.seen() && now_ns.saturating_sub(first) <= self.after_ns;
+        let live = self.live(now_ns) || waiting;
         match (live, self.since) {
             (false, None) => self.since = Some(t),
             (true, Some(from)) => {
@@ -141,5 +149,28 @@ mod tests {
         assert_eq!(early.len(), 1);
         assert!((early[0].to - 0.4).abs() < 1e-12);
         assert!(!StreamWatch::new("x", 0.05).live(0));
+    }
+
+    /// A 50 Hz stream first heard 15 ms after the first row is no
+    /// silence; one never heard is silent from the first row past its
+    /// threshold.
+    #[test]
+    fn a_stream_not_heard_yet_is_silent_only_past_its_threshold() {
+        let after = silent_after(0.02, 0.01);
+        let mut late = StreamWatch::new("uav/estimate", after);
+        let mut never = StreamWatch::new("uav/estimate", after);
+        let t0 = 1000 * MS;
+        for k in 0..30u64 {
+            let now = t0 + k * 10 * MS;
+            if k >= 2 {
+                late.heard(now - 5 * MS);
+            }
+            assert!(late.row(k as f64 * 0.01, now), "row {k}");
+            never.row(k as f64 * 0.01, now);
+        }
+        assert_eq!(late.silences(0.29).count(), 0);
+        let spans: Vec<Silence> = never.silences(0.29).collect();
+        assert_eq!(spans.len(), 1, "{spans:?}");
+        assert!((spans[0].from - 0.11).abs() < 1e-12, "{spans:?}");
     }
 }
