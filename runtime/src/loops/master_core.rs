@@ -16,7 +16,7 @@ use teleop_control::master::{HapticMaster, HapticParams};
 use teleop_control::watchdog::{LinkWatchdog, WatchdogParams};
 use teleop_drivers::traits::HapticReading;
 use teleop_link::Admission;
-use teleop_sim::channel::SendTimer;
+use teleop_roles::SendTimer;
 use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{MasterState, UpSample, all_finite, flags};
 

@@ -44,7 +44,7 @@ pub fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
 /// period sends that many packets at its tick, each with its own number
 /// (and its own fate in the network), as the simulator does at its finer
 /// step.
-pub fn due_sends(timer: &mut teleop_sim::channel::SendTimer, t: f64, cap: u64) -> u64 {
+pub fn due_sends(timer: &mut teleop_roles::SendTimer, t: f64, cap: u64) -> u64 {
     let now = nanos(t);
     let next = timer.next_due_ns();
     if now < next || !timer.poll(now) {

@@ -25,7 +25,7 @@ use teleop_control::uav::DesiredTrajectory;
 use teleop_control::virtual_point::{VirtualPoint, VirtualPointParams, VpOutput};
 use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
 use teleop_link::Admission;
-use teleop_sim::channel::SendTimer;
+use teleop_roles::SendTimer;
 use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{DownSample, UavEstimateSample, VpState, all_finite, flags};
 

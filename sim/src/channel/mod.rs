@@ -12,7 +12,7 @@
 //! - duplication with its own per-copy delay;
 //! - a fixed-capacity in-flight buffer (no allocation per packet);
 //! - [`ChannelStats`]: counters and running delay / separation statistics;
-//! - [`SendTimer`]: the sender's own send rate.
+//! - [`SendTimer`](teleop_roles::SendTimer): the sender's own send rate.
 //!
 //! The channel does not filter by sequence number: reordering and
 //! duplicates reach the receiver, whose PSPM sequence gate must enforce the
@@ -24,7 +24,6 @@ mod loss;
 mod model;
 mod params;
 mod stats;
-mod timer;
 
 pub use delay::{DelayModel, DelaySampler};
 pub use direction::Direction;
@@ -32,4 +31,4 @@ pub use loss::{LossModel, LossState};
 pub use model::{Channel, Delivery, SendOutcome};
 pub use params::{ChannelParams, MAX_CAPACITY};
 pub use stats::{ChannelStats, RunningStats};
-pub use timer::SendTimer;
+

@@ -9,7 +9,7 @@ use super::delay::DelaySampler;
 use super::loss::LossState;
 use super::params::ChannelParams;
 use super::stats::ChannelStats;
-use super::timer::SendTimer;
+use teleop_roles::SendTimer;
 use crate::rng::Rng;
 
 /// A packet copy handed to the receiver, with what the channel knows of it.

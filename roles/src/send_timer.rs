@@ -2,7 +2,7 @@
 
 use teleop_control::ParamError;
 
-use crate::clock::NANOS_PER_SEC;
+use crate::time::NANOS_PER_SEC;
 
 /// Says when the next send is due, on the integer-nanosecond grid
 /// `phase + k * period` (the channel's `send_period`, thesis 5.1), so a

@@ -1,0 +1,34 @@
+//! # teleop-roles
+//!
+//! One pure core per role of a teleoperation, each written once and run by
+//! both the lockstep simulator (`teleop-sim`, around plants, sensors,
+//! operator models and channel models) and the real-time runtime
+//! (`teleop-runtime`, around iceoryx2 topics and device drivers). A core is
+//! a function of its state and its inputs (Drake style):
+//!
+//! ```text
+//! core.tick(now: Nanos, &Inputs) -> Outputs
+//! ```
+//!
+//! `Inputs` and `Outputs` are small `Copy` structs; the packets that arrived
+//! in one tick come as a bounded [`Received`] list. A core knows PSPM and
+//! the laws (`teleop-control`), the sequence and session gates, the link
+//! watchdog and the send timers; it knows no plant, no thread, no topic.
+//! What a loop records for replay is its core's inputs and outputs per
+//! tick, so any recording replays through a fresh core.
+//!
+//! | module | what |
+//! | --- | --- |
+//! | [`time`] | [`Nanos`], the one time type (integer nanoseconds) |
+//! | [`received`] | [`Received`], the packets of one tick |
+//! | [`send_timer`] | [`SendTimer`], when a sender offers its next packet |
+//! | [`wmr`] | the WMR master and slave of ch. 3 |
+
+pub mod received;
+pub mod send_timer;
+pub mod time;
+pub mod wmr;
+
+pub use received::Received;
+pub use send_timer::SendTimer;
+pub use time::Nanos;
