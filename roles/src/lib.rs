@@ -22,11 +22,15 @@
 //! | [`time`] | [`Nanos`], the one time type (integer nanoseconds) |
 //! | [`received`] | [`Received`], the packets of one tick |
 //! | [`send_timer`] | [`SendTimer`], when a sender offers its next packet |
+//! | [`session`] | the peer's sessions a receiving role keeps, and the master's PSPM books per session |
+//! | [`uav`] | the UAV's haptic master, virtual environment and flight of ch. 4 |
 //! | [`wmr`] | the WMR master and slave of ch. 3 |
 
 pub mod received;
 pub mod send_timer;
+pub mod session;
 pub mod time;
+pub mod uav;
 pub mod wmr;
 
 pub use received::Received;

@@ -73,6 +73,19 @@ impl SendTimer {
         true
     }
 
+    /// How many send periods have come due by `now`, at most `cap`, and
+    /// advance past `now`: a loop slower than its link's send period
+    /// sends that many packets at its tick, each with its own number (and
+    /// its own fate in the network), as a sender polled at every period
+    /// would.
+    pub fn due(&mut self, now: crate::Nanos, cap: u64) -> u64 {
+        let next = self.next_ns;
+        if !self.poll(now.0) {
+            return 0;
+        }
+        ((now.0 - next) / self.period_ns + 1).min(cap)
+    }
+
     /// [`SendTimer::poll`] with the time in seconds (rounded to the nearest
     /// ns). A non-finite or negative `t` is never due (returns `false`).
     pub fn poll_secs(&mut self, t: f64) -> bool {
@@ -121,6 +134,16 @@ mod tests {
         assert_eq!(timer.next_due_ns(), 53);
         assert!(!timer.poll(52));
         assert!(timer.poll(53));
+    }
+
+    #[test]
+    fn due_counts_the_periods_a_slow_loop_covers() {
+        let mut timer = SendTimer::new(5).unwrap();
+        assert_eq!(timer.due(crate::Nanos(0), 4), 1);
+        assert_eq!(timer.due(crate::Nanos(4), 4), 0);
+        assert_eq!(timer.due(crate::Nanos(10), 4), 2);
+        assert_eq!(timer.due(crate::Nanos(100), 4), 4);
+        assert_eq!(timer.next_due_ns(), 105);
     }
 
     #[test]

@@ -250,8 +250,10 @@ fn malformed_frames_are_refused_by_reason_and_never_reach_the_loop() {
 /// its sample nor its flag used.
 #[test]
 fn a_replayed_packet_of_a_retired_session_is_refused() {
+    use teleop_roles::Nanos;
+    use teleop_roles::uav::{VeInputs, VirtualEnvironment};
     use teleop_runtime::config::RunConfig;
-    use teleop_runtime::loops::vp_core::{UpPacket, VpCore, VpSettings};
+    use teleop_runtime::loops::virtual_point::up_packet;
     let ns_ = namespace("relay-replay");
     let node = open_node(&ns_, "t").unwrap();
     let old = seeded(1, "first master");
@@ -279,20 +281,25 @@ fn a_replayed_packet_of_a_retired_session_is_refused() {
     ];
     let mut slave_in = delivered(&node, frames);
     let cfg = RunConfig::load(None).unwrap();
-    let mut core = VpCore::new(&VpSettings::of(&cfg.scenario), 1.0).unwrap();
-    let mut packets = Vec::new();
+    let mut core =
+        VirtualEnvironment::new(&cfg.scenario.ve_settings(), Nanos::from_secs(1.0)).unwrap();
+    let mut inputs = VeInputs::default();
     while let Some(r) = slave_in.receive() {
         let p = r.packet;
-        packets.push(UpPacket {
-            session: p.session,
-            seq: p.seq,
-            origin_t_ns: p.origin_t_ns,
-            sample: p.sample,
-            flags: p.flags,
-        });
+        inputs.packets.push(up_packet(
+            p.session,
+            p.seq,
+            p.origin_t_ns,
+            &p.sample,
+            p.flags,
+        ));
     }
-    assert_eq!(packets.len(), 5, "all five are well-formed v2 packets");
-    let tick = core.tick(1.01, None, &packets);
+    assert_eq!(
+        inputs.packets.len(),
+        5,
+        "all five are well-formed v2 packets"
+    );
+    let tick = core.tick(Nanos::from_secs(1.01), &inputs);
     let c = core.counts();
     assert_eq!((c.received, c.accepted, c.rejected), (5, 4, 1), "{c:?}");
     let l = core.sessions();
@@ -301,7 +308,10 @@ fn a_replayed_packet_of_a_retired_session_is_refused() {
     assert_eq!(l.rows()[1].before_first_accept, 0);
     assert_eq!(tick.echo, Some(4), "the new master's packet 2 is echoed");
     // Awaiting re-engage (code 3): the replay's flag was not taken.
-    assert_eq!(tick.state.link_state, 3);
+    assert_eq!(
+        tick.state.link_state,
+        teleop_control::watchdog::LinkState::AwaitingReengage
+    );
     assert_eq!(core.watchdog().trips(), 1);
 }
 

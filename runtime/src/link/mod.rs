@@ -12,7 +12,7 @@
 //!
 //! Sessions ([`session`]): each process start draws a random session id
 //! that every packet it sends carries. The receiving loop's core keeps a
-//! [`SessionLedger`]: a packet of a new session (the peer restarted)
+//! `teleop_roles::session::SessionLedger`: a packet of a new session (the peer restarted)
 //! resets its sequence gate and is treated like a link loss, a packet of a
 //! retired session is refused. Each loop echoes the newest packet it
 //! accepted ([`EchoSource`]); the peer computes the round trip on its own
@@ -43,7 +43,6 @@ pub use packets::Outbound;
 pub use receive::{DelayStats, LinkReceiver, Received, ReceiverCounts};
 pub use relay::{Relay, RelayStats};
 pub use round_trip::RoundTrips;
-pub use session::{PeerSession, SESSION_ROWS, SessionLedger};
 use teleop_topics::WireFrame;
 
 // A relay must carry every v2 frame (and, for its counted refusal, a v1

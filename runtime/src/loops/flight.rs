@@ -4,21 +4,68 @@
 //! command out through the UAV driver. The same steps as the simulator's
 //! `FlightRig::control`.
 //!
-//! The tick's logic is [`FlightCore`]; this loop does the I/O around it
+//! The tick's logic is [`Flight`] (`teleop_roles`, run by the simulator
+//! too); this loop does the I/O around it, converting the frames and
+//! samples to the core's inputs and its outputs to the command and a
+//! sample,
 //! and publishes the tick's inputs on `flight/inputs` so a recording can
 //! replay it (`teleop replay`).
 
-use nalgebra::Vector3;
-use teleop_control::uav::{BacksteppingParams, EstimatorParams};
-use teleop_drivers::traits::{MotionCapture, Uav};
+use teleop_control::uav::{BacksteppingParams, DesiredTrajectory, EstimatorParams};
+use teleop_drivers::traits::{MotionCapture, Uav, UavCommand};
 use teleop_drivers::{Error as _, ErrorKind};
+use teleop_roles::Nanos;
+use teleop_roles::received::Received;
+use teleop_roles::uav::flight::{Desired, FlightEstimate, MAX_FRAMES, MocapEnd, MocapFrame};
+use teleop_roles::uav::{Flight, FlightInputs as CoreInputs};
 use teleop_topics::{
     FLIGHT_MAX_FRAMES, FlightInputs, Publisher, Subscriber, UavEstimateSample, VpState, mocap_end,
 };
 
-pub use super::flight_core::{DESIRED_TIMEOUT, FRAME_TIMEOUT};
-use super::flight_core::{FlightCore, MocapEnd, MocapFrame};
-use super::{arr, nanos};
+use super::{arr, v3};
+
+const _: () = assert!(FLIGHT_MAX_FRAMES == MAX_FRAMES);
+
+/// A `vp/state` sample as the core reads it.
+pub fn desired(v: &VpState) -> Desired {
+    Desired {
+        t: Nanos(v.header.t_ns),
+        trajectory: DesiredTrajectory {
+            x: v3(&v.x),
+            v: v3(&v.v),
+            a: v3(&v.a),
+            j: v3(&v.j),
+        },
+        landed: v.landed != 0,
+        placed: v.placed != 0,
+        origin_t: Nanos(v.origin_t_ns),
+    }
+}
+
+/// The core's estimate as the `uav/estimate` sample (header left to the
+/// publisher).
+pub fn uav_estimate_sample(e: &FlightEstimate) -> UavEstimateSample {
+    UavEstimateSample {
+        position: arr(&e.position),
+        velocity: arr(&e.velocity),
+        valid: u32::from(e.valid),
+        saturated: u32::from(e.saturated),
+        thrust: e.command.thrust,
+        rates: arr(&e.command.rates),
+        bad_inputs: e.bad_inputs,
+        origin_t_ns: e.origin_t.0,
+        ..Default::default()
+    }
+}
+
+/// How the reads ended, as `flight/inputs` records it.
+pub fn mocap_end_code(end: MocapEnd) -> u32 {
+    match end {
+        MocapEnd::Drained => mocap_end::NONE,
+        MocapEnd::Timeout => mocap_end::TIMEOUT,
+        MocapEnd::Refused => mocap_end::REFUSED,
+    }
+}
 
 /// What the flight loop counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -33,7 +80,8 @@ pub struct FlightCounts {
     /// (the UAV held its position).
     pub bad_desired: u64,
     /// Ticks without a command: the motion capture was lost, the
-    /// vehicle's own failsafe flew ([`FRAME_TIMEOUT`]).
+    /// vehicle's own failsafe flew
+    /// ([`FRAME_TIMEOUT`](teleop_roles::uav::flight::FRAME_TIMEOUT)).
     pub lost_ticks: u64,
     /// Commands that carried a saturation flag.
     pub saturated: u64,
@@ -56,10 +104,9 @@ pub struct FlightLoop<U: Uav, M: MotionCapture> {
     uav: U,
     mocap: M,
     body: &'static str,
-    core: FlightCore,
+    core: Flight,
     ports: FlightPorts,
     t0: f64,
-    frames: [MocapFrame; FLIGHT_MAX_FRAMES],
     write_errors: u64,
 }
 
@@ -77,17 +124,12 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
         t0: f64,
     ) -> Result<Self, teleop_control::ParamError> {
         Ok(Self {
-            core: FlightCore::new(backstepping, estimator, t0)?,
+            core: Flight::new(backstepping, estimator, Nanos::from_secs(t0))?,
             uav,
             mocap,
             body,
             ports,
             t0,
-            frames: [MocapFrame {
-                t: 0.0,
-                position: Vector3::zeros(),
-                attitude: nalgebra::Rotation3::identity(),
-            }; FLIGHT_MAX_FRAMES],
             write_errors: 0,
         })
     }
@@ -100,9 +142,11 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             t0: self.t0,
             ..Default::default()
         };
-        let (n, end) = self.frames(t, dt, &mut inputs);
-        let desired = self.ports.vp_in.latest().ok().flatten();
-        if let Some(v) = &desired {
+        let now = Nanos::from_secs(t);
+        let (frames, end) = self.frames(t, dt, &mut inputs);
+        let desired_in = self.ports.vp_in.latest().ok().flatten();
+        let desired = desired_in.as_ref();
+        if let Some(v) = desired {
             inputs.desired_read = 1;
             inputs.desired_t_ns = v.header.t_ns;
             inputs.desired_origin_t_ns = v.origin_t_ns;
@@ -110,24 +154,41 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             inputs.desired_landed = v.landed;
             inputs.desired_placed = v.placed;
         }
-        let _ = self.ports.inputs_out.publish(nanos(t), inputs);
-        let out = self
-            .core
-            .tick(t, dt, &self.frames[..n], end, desired.as_ref());
+        let _ = self.ports.inputs_out.publish(now.0, inputs);
+        let core_in = CoreInputs {
+            dt: Nanos::from_secs(dt),
+            frames,
+            end,
+            desired: desired.map(self::desired),
+        };
+        let out = self.core.tick(now, &core_in);
         // Nothing written when the vehicle is lost: its failsafe flies.
-        if let Some(c) = &out.command
-            && self.uav.write(t, dt, c).is_err()
-        {
-            self.write_errors += 1;
+        if let Some(c) = &out.command {
+            let c = UavCommand {
+                thrust: c.thrust,
+                rates: c.rates,
+            };
+            if self.uav.write(t, dt, &c).is_err() {
+                self.write_errors += 1;
+            }
         }
-        let _ = self.ports.estimate_out.publish(nanos(t), out.estimate);
+        let _ = self
+            .ports
+            .estimate_out
+            .publish(now.0, uav_estimate_sample(&out.estimate));
     }
 
     /// The unread frames of the vehicle, oldest first, into the slots
     /// (more than the slots wait for the next tick), and how reading
     /// ended. A driver error ends the reads, so a driver that keeps
     /// failing cannot hold the loop here.
-    fn frames(&mut self, t: f64, dt: f64, inputs: &mut FlightInputs) -> (usize, MocapEnd) {
+    fn frames(
+        &mut self,
+        t: f64,
+        dt: f64,
+        inputs: &mut FlightInputs,
+    ) -> (Received<MocapFrame, MAX_FRAMES>, MocapEnd) {
+        let mut frames = Received::new();
         let mut n = 0;
         let end = loop {
             if n == FLIGHT_MAX_FRAMES {
@@ -136,11 +197,11 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             match self.mocap.read(t, dt) {
                 Ok(Some(info)) => {
                     if let Some(b) = self.mocap.body(self.body) {
-                        self.frames[n] = MocapFrame {
-                            t: info.t,
+                        frames.push(MocapFrame {
+                            t: Nanos::from_secs(info.t),
                             position: b.position,
                             attitude: b.attitude,
-                        };
+                        });
                         inputs.frame_t[n] = info.t;
                         inputs.frame_position[n] = arr(&b.position);
                         inputs.frame_attitude[n].copy_from_slice(b.attitude.matrix().as_slice());
@@ -155,12 +216,8 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             }
         };
         inputs.n_frames = n as u32;
-        inputs.mocap_end = match end {
-            MocapEnd::Drained => mocap_end::NONE,
-            MocapEnd::Timeout => mocap_end::TIMEOUT,
-            MocapEnd::Refused => mocap_end::REFUSED,
-        };
-        (n, end)
+        inputs.mocap_end = mocap_end_code(end);
+        (frames, end)
     }
 
     /// Motors to a safe state at the end of a run or on a stop: the

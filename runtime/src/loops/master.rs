@@ -4,23 +4,81 @@
 //! receptions first, then the law, so the force held over the coming
 //! period uses the set-position PSPM has just paid for.
 //!
-//! The tick's logic is [`MasterCore`]; this loop does the I/O around it
+//! The tick's logic is [`Master`] (`teleop_roles`, run by the simulator
+//! too); this loop does the I/O around it, converting the device reading
+//! and the packets to the core's inputs and its outputs to topic samples
 //! and publishes the tick's inputs on `master/inputs` so a recording can
 //! replay it (`teleop replay`). Each `q(k)` packet carries this process's
 //! session and the echo of the newest feedback PSPM accepted.
 
+use nalgebra::Vector3;
 use teleop_control::master::{HapticMaster, HapticParams};
 use teleop_control::watchdog::WatchdogParams;
-use teleop_drivers::traits::HapticDevice;
-use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample};
-
-use super::session_energy::SessionEnergy;
-
-use super::master_core::{Feedback, MasterCore};
-use super::{arr, nanos};
-use crate::link::{
-    EchoSource, LinkReceiver, Received, ReceiverCounts, SESSION_ROWS, SessionLedger,
+use teleop_drivers::traits::{HapticDevice, HapticReading};
+use teleop_roles::Nanos;
+use teleop_roles::session::{SESSION_ROWS, SessionEnergy, SessionLedger};
+use teleop_roles::uav::master::{
+    Feedback, HapticSample, MAX_FEEDBACK, Master, MasterBooks, QPacket,
 };
+use teleop_sim::scenario::uav::teleop::link_state_code;
+use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample, flags};
+
+use super::{arr, v3};
+use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
+
+const _: () = assert!(MASTER_MAX_PACKETS == MAX_FEEDBACK);
+
+/// A device reading as the core reads it (button 0 asks to re-engage).
+pub fn haptic_sample(r: &HapticReading) -> HapticSample {
+    HapticSample {
+        t: Nanos::from_secs(r.t),
+        position: r.position,
+        velocity: r.velocity,
+        reengage: r.buttons & 1 != 0,
+        released_at: r.released_at,
+    }
+}
+
+/// A received feedback packet as the core reads it.
+pub fn feedback(session: u64, seq: u64, sample: &[f64; 3]) -> Feedback {
+    Feedback {
+        session,
+        seq,
+        sample: v3(sample),
+    }
+}
+
+/// The core's books as the `master/state` sample (header left to the
+/// publisher).
+pub fn master_state(b: &MasterBooks) -> MasterState {
+    MasterState {
+        q: arr(&b.q),
+        tau: arr(&b.tau),
+        ybar: arr(&b.ybar),
+        energy: b.energy,
+        spring_energy: b.spring_energy,
+        pending_dissipation: b.pending_dissipation,
+        deficit: b.deficit,
+        accepted: b.accepted,
+        modulated: b.modulated,
+        rejected: b.rejected,
+        bad_readings: b.bad_readings,
+        reading_t_ns: b.reading_t.0,
+        link_state: link_state_code(b.link_state) as u32,
+        ..Default::default()
+    }
+}
+
+/// A `q(k)` packet of the core as the `master/to_slave` sample (header
+/// and link echo left to the publisher).
+pub fn up_sample(p: &QPacket) -> UpSample {
+    UpSample {
+        q: arr(&p.q),
+        origin_t_ns: p.origin_t.0,
+        flags: if p.reengage { flags::REENGAGE } else { 0 },
+        ..Default::default()
+    }
+}
 
 /// What the master counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -58,13 +116,12 @@ pub struct MasterOutputs {
 /// The master loop over a haptic device `D`.
 pub struct MasterLoop<D: HapticDevice> {
     device: D,
-    core: MasterCore,
+    core: Master,
     down: LinkReceiver,
     out: MasterOutputs,
     t0: f64,
     session: u64,
     echo: EchoSource,
-    packets: [Feedback; MASTER_MAX_PACKETS],
     received: [Option<Received>; MASTER_MAX_PACKETS],
     write_errors: u64,
     sent: u64,
@@ -88,14 +145,20 @@ impl<D: HapticDevice> MasterLoop<D> {
     ) -> Result<Self, teleop_control::ParamError> {
         let force_limit = params.force_limit.min(device.limits().max_force);
         Ok(Self {
-            core: MasterCore::new(params, watchdog, send_period, force_limit, t0)?,
+            core: Master::new(
+                params,
+                Vector3::zeros(),
+                watchdog,
+                Nanos::from_secs(send_period),
+                force_limit,
+                Nanos::from_secs(t0),
+            )?,
             device,
             down,
             out,
             t0,
             session,
             echo: EchoSource::new(),
-            packets: [Feedback::default(); MASTER_MAX_PACKETS],
             received: [None; MASTER_MAX_PACKETS],
             write_errors: 0,
             sent: 0,
@@ -106,6 +169,12 @@ impl<D: HapticDevice> MasterLoop<D> {
     /// seconds since the last one.
     pub fn tick(&mut self, t: f64, dt: f64) {
         let reading = self.device.read(t, dt).ok();
+        let now = Nanos::from_secs(t);
+        let mut core_in = teleop_roles::uav::MasterInputs {
+            dt: Nanos::from_secs(dt),
+            reading: reading.as_ref().map(haptic_sample),
+            ..Default::default()
+        };
         let mut inputs = MasterInputs {
             t,
             dt,
@@ -126,16 +195,12 @@ impl<D: HapticDevice> MasterLoop<D> {
             }
             // Packets are taken only when the law will use them (as
             // before the core existed); more than the slots wait a tick.
-            if MasterCore::usable(r) {
+            if core_in.reading.is_some_and(|s| s.usable()) {
                 while n < MASTER_MAX_PACKETS {
                     let Some(r) = self.down.receive() else { break };
                     self.received[n] = Some(r);
                     let p = r.packet;
-                    self.packets[n] = Feedback {
-                        session: p.session,
-                        seq: p.seq,
-                        sample: p.sample,
-                    };
+                    core_in.feedback.push(feedback(p.session, p.seq, &p.sample));
                     inputs.packet_session[n] = p.session;
                     inputs.packet_seq[n] = p.seq;
                     inputs.packet_sample[n] = p.sample;
@@ -144,24 +209,24 @@ impl<D: HapticDevice> MasterLoop<D> {
             }
         }
         inputs.n_packets = n as u32;
-        let _ = self.out.inputs.publish(nanos(t), inputs);
-        let out = self.core.tick(t, dt, reading.as_ref(), &self.packets[..n]);
+        let _ = self.out.inputs.publish(now.0, inputs);
+        let out = self.core.tick(now, &core_in);
         if let Some(r) = out.echo.and_then(|i| self.received[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }
         let send = UpSample {
-            link: self.echo.link(self.session, nanos(t)),
-            ..out.send
+            link: self.echo.link(self.session, now.0),
+            ..up_sample(&out.send)
         };
         for _ in 0..out.sends {
-            if self.out.up.publish(nanos(t), send).is_ok() {
+            if self.out.up.publish(now.0, send).is_ok() {
                 self.sent += 1;
             }
         }
         if self.device.write(t, dt, &out.tau).is_err() {
             self.write_errors += 1;
         }
-        let _ = self.out.state.publish(nanos(t), out.state);
+        let _ = self.out.state.publish(now.0, master_state(&out.books));
     }
 
     /// Zero force and the device deactivated (the end of a run, or a stop).

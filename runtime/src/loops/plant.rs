@@ -19,7 +19,8 @@ use teleop_topics::{
 };
 
 use super::amplifier::Amplifier;
-use super::{arr, nanos, v3};
+use super::{arr, v3};
+use teleop_roles::Nanos;
 
 /// Why the plant could not start.
 #[derive(Debug)]
@@ -273,14 +274,14 @@ impl PlantLoop {
     }
 
     fn publish(&mut self, t: f64) {
-        let t_ns = nanos(t);
+        let t_ns = Nanos::from_secs(t).0;
         let q = self.phantom.encoder_position();
         let rel = t - self.t0;
         // The scripted operator presses the device's first button to
         // re-engage (`[link_cut]`, `[reengage]`), as in the simulator.
         let buttons = u32::from(self.presses.pressed(rel));
         let (zero_since_ns, zero_at) = match self.amplifier.zero_since() {
-            Some((since, at)) if !self.silent_amplifier => (nanos(since).max(1), at),
+            Some((since, at)) if !self.silent_amplifier => (Nanos::from_secs(since).0.max(1), at),
             _ => (0, Vector3::zeros()),
         };
         let _ = self.haptic_out.publish(
@@ -309,7 +310,7 @@ impl PlantLoop {
                 t_ns,
                 MocapSample {
                     frame: f.frame,
-                    t_capture_ns: nanos(self.t0 + f.t_capture),
+                    t_capture_ns: Nanos::from_secs(self.t0 + f.t_capture).0,
                     position: arr(&f.position),
                     quaternion: [qt.w, qt.i, qt.j, qt.k],
                     ..Default::default()

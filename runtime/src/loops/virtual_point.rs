@@ -4,20 +4,74 @@
 //! to the master, and the desired trajectory for the flight loop. The
 //! same logic as the simulator's slave tick.
 //!
-//! The tick's logic is [`VpCore`]; this loop does the I/O around it and
+//! The tick's logic is [`VirtualEnvironment`] (`teleop_roles`, run by the
+//! simulator too); this loop does the I/O around it, converting the
+//! samples to the core's inputs and its outputs to samples, and
 //! publishes the tick's inputs on `vp/inputs` so a recording can replay
 //! it (`teleop replay`). Each feedback packet carries this process's
 //! session and the echo of the newest `q(k)` the core accepted.
 
 use teleop_control::watchdog::LinkWatchdog;
+use teleop_roles::Nanos;
+use teleop_roles::session::SessionLedger;
+use teleop_roles::uav::virtual_environment::{MAX_UP, UavEstimate, UpPacket, VeState};
+use teleop_roles::uav::{VeInputs, VeSettings, VirtualEnvironment};
+use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{
-    DownSample, Publisher, Subscriber, UavEstimateSample, VP_MAX_PACKETS, VpInputs, VpState,
+    DownSample, Publisher, Subscriber, UavEstimateSample, VP_MAX_PACKETS, VpInputs, VpState, flags,
 };
 
-use super::nanos;
-pub use super::vp_core::{ESTIMATE_TIMEOUT, VpSettings};
-use super::vp_core::{UpPacket, VpCore};
-use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts, SessionLedger};
+use super::{arr, v3};
+use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
+
+const _: () = assert!(VP_MAX_PACKETS == MAX_UP);
+
+/// A `uav/estimate` sample as the core reads it.
+pub fn uav_estimate(e: &UavEstimateSample) -> UavEstimate {
+    UavEstimate {
+        t: Nanos(e.header.t_ns),
+        position: v3(&e.position),
+        velocity: v3(&e.velocity),
+        valid: e.valid != 0,
+    }
+}
+
+/// A received `q(k)` packet as the core reads it (the decoder has checked
+/// the sample is finite).
+pub fn up_packet(session: u64, seq: u64, origin_t_ns: u64, sample: &[f64; 3], f: u32) -> UpPacket {
+    UpPacket {
+        session,
+        seq,
+        origin_t: Nanos(origin_t_ns),
+        sample: v3(sample),
+        reengage: f & flags::REENGAGE != 0,
+    }
+}
+
+/// The core's state as the `vp/state` sample (header left to the
+/// publisher).
+pub fn vp_state(s: &VeState) -> VpState {
+    let d = &s.desired;
+    VpState {
+        x: arr(&d.x),
+        v: arr(&d.v),
+        a: arr(&d.a),
+        j: arr(&d.j),
+        p: arr(&s.p),
+        p_dot: arr(&s.p_dot),
+        gradient: arr(&s.gradient),
+        feedback: arr(&s.feedback),
+        link_state: link_state_code(s.link_state) as u32,
+        landed: u32::from(s.landed),
+        placed: u32::from(s.placed),
+        up_received: s.up_received,
+        up_accepted: s.up_accepted,
+        up_rejected: s.up_rejected,
+        bad_inputs: s.bad_inputs,
+        origin_t_ns: s.origin_t.0,
+        ..Default::default()
+    }
+}
 
 /// What the virtual-environment loop counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -51,12 +105,11 @@ pub struct VpPorts {
 /// The virtual-environment loop.
 pub struct VpLoop {
     ports: VpPorts,
-    core: VpCore,
+    core: VirtualEnvironment,
     t0: f64,
     start_held: bool,
     session: u64,
     echo: EchoSource,
-    packets: [UpPacket; VP_MAX_PACKETS],
     received: [Option<Received>; VP_MAX_PACKETS],
     sent: u64,
 }
@@ -65,19 +118,18 @@ impl VpLoop {
     /// The loop starting at `t0` (seconds of `CLOCK_MONOTONIC`), its
     /// packets sent in this process's `session`.
     pub fn new(
-        s: &VpSettings,
+        s: &VeSettings,
         ports: VpPorts,
         t0: f64,
         session: u64,
     ) -> Result<Self, teleop_control::ParamError> {
         Ok(Self {
-            core: VpCore::new(s, t0)?,
+            core: VirtualEnvironment::new(s, Nanos::from_secs(t0))?,
             ports,
             t0,
             start_held: s.start_held,
             session,
             echo: EchoSource::new(),
-            packets: [UpPacket::default(); VP_MAX_PACKETS],
             received: [None; VP_MAX_PACKETS],
             sent: 0,
         })
@@ -86,6 +138,11 @@ impl VpLoop {
     /// One tick at `t` (seconds of `CLOCK_MONOTONIC`).
     pub fn tick(&mut self, t: f64) {
         let estimate = self.ports.estimate_in.latest().ok().flatten();
+        let now = Nanos::from_secs(t);
+        let mut core_in = VeInputs {
+            estimate: estimate.as_ref().map(uav_estimate),
+            ..Default::default()
+        };
         let mut inputs = VpInputs {
             t,
             t0: self.t0,
@@ -107,14 +164,13 @@ impl VpLoop {
             };
             self.received[n] = Some(r);
             let p = r.packet;
-            // The decoder has checked the sample is finite.
-            self.packets[n] = UpPacket {
-                session: p.session,
-                seq: p.seq,
-                origin_t_ns: p.origin_t_ns,
-                sample: p.sample,
-                flags: p.flags,
-            };
+            core_in.packets.push(up_packet(
+                p.session,
+                p.seq,
+                p.origin_t_ns,
+                &p.sample,
+                p.flags,
+            ));
             inputs.packet_session[n] = p.session;
             inputs.packet_seq[n] = p.seq;
             inputs.packet_origin_t_ns[n] = p.origin_t_ns;
@@ -123,21 +179,22 @@ impl VpLoop {
             n += 1;
         }
         inputs.n_packets = n as u32;
-        let _ = self.ports.inputs_out.publish(nanos(t), inputs);
-        let out = self.core.tick(t, estimate.as_ref(), &self.packets[..n]);
+        let _ = self.ports.inputs_out.publish(now.0, inputs);
+        let out = self.core.tick(now, &core_in);
         if let Some(r) = out.echo.and_then(|i| self.received[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }
         let down = DownSample {
-            link: self.echo.link(self.session, nanos(t)),
-            ..out.down
+            link: self.echo.link(self.session, now.0),
+            y: arr(&out.state.feedback),
+            ..Default::default()
         };
         for _ in 0..out.sends {
-            if self.ports.down_out.publish(nanos(t), down).is_ok() {
+            if self.ports.down_out.publish(now.0, down).is_ok() {
                 self.sent += 1;
             }
         }
-        let _ = self.ports.state_out.publish(nanos(t), out.state);
+        let _ = self.ports.state_out.publish(now.0, vp_state(&out.state));
     }
 
     /// It started in its hold state, awaiting the operator's re-engage.

@@ -1,28 +1,28 @@
-//! The flight loop replayed: `flight/inputs` through [`FlightCore`],
+//! The flight loop replayed: `flight/inputs` through [`Flight`],
 //! compared on `uav/estimate` (which carries the command).
 
 use nalgebra::{Matrix3, Rotation3};
+use teleop_roles::Nanos;
+use teleop_roles::uav::flight::{MocapEnd, MocapFrame};
+use teleop_roles::uav::{Flight, FlightInputs};
 use teleop_topics::{FLIGHT_MAX_FRAMES, Header, UavEstimateSample, VpState, mocap_end, streams};
 
 use super::json_tokens::Fields;
 use super::rt::{Replayed, as_recorded};
 use crate::config::RunConfig;
-use crate::loops::flight_core::{FlightCore, MocapEnd, MocapFrame};
+use crate::loops::flight::{desired, uav_estimate_sample};
 use crate::loops::v3;
 use crate::record::json::JsonMessage;
 
 /// One recorded flight tick's inputs, read back exactly.
 pub struct FlightInput {
     t: f64,
-    dt: f64,
     t0: f64,
-    frames: Vec<MocapFrame>,
-    end: MocapEnd,
-    desired: Option<VpState>,
+    inputs: FlightInputs,
 }
 
-/// [`FlightCore`] as `teleop replay` steps it.
-pub struct FlightReplay(FlightCore);
+/// [`Flight`] as `teleop replay` steps it.
+pub struct FlightReplay(Flight);
 
 impl Replayed for FlightReplay {
     const NAME: &'static str = "flight";
@@ -35,25 +35,27 @@ impl Replayed for FlightReplay {
         if n > FLIGHT_MAX_FRAMES {
             return None;
         }
-        let frames = (0..n)
-            .map(|i| {
-                let m: [f64; 9] = f.f64s("frame_attitude", 9 * i)?;
-                Some(MocapFrame {
-                    t: f.f64_at("frame_t", i)?,
-                    position: v3(&f.f64s("frame_position", 3 * i)?),
-                    attitude: Rotation3::from_matrix_unchecked(Matrix3::from_column_slice(&m)),
-                })
-            })
-            .collect::<Option<Vec<_>>>()?;
-        let end = match f.u32("mocap_end")? {
+        let mut inputs = FlightInputs {
+            dt: Nanos::from_secs(f.f64("dt")?),
+            ..Default::default()
+        };
+        for i in 0..n {
+            let m: [f64; 9] = f.f64s("frame_attitude", 9 * i)?;
+            inputs.frames.push(MocapFrame {
+                t: Nanos::from_secs(f.f64_at("frame_t", i)?),
+                position: v3(&f.f64s("frame_position", 3 * i)?),
+                attitude: Rotation3::from_matrix_unchecked(Matrix3::from_column_slice(&m)),
+            });
+        }
+        inputs.end = match f.u32("mocap_end")? {
             mocap_end::NONE => MocapEnd::Drained,
             mocap_end::TIMEOUT => MocapEnd::Timeout,
             mocap_end::REFUSED => MocapEnd::Refused,
             _ => return None,
         };
         // The fields of the sample the core reads; the rest stay zero.
-        let desired = if f.u32("desired_read")? != 0 {
-            Some(VpState {
+        inputs.desired = if f.u32("desired_read")? != 0 {
+            Some(desired(&VpState {
                 header: Header {
                     seq: 0,
                     t_ns: f.u64("desired_t_ns")?,
@@ -66,29 +68,26 @@ impl Replayed for FlightReplay {
                 placed: f.u32("desired_placed")?,
                 origin_t_ns: f.u64("desired_origin_t_ns")?,
                 ..Default::default()
-            })
+            }))
         } else {
             None
         };
         Some(FlightInput {
             t: f.f64("t")?,
-            dt: f.f64("dt")?,
             t0: f.f64("t0")?,
-            frames,
-            end,
-            desired,
+            inputs,
         })
     }
 
     fn build(cfg: &RunConfig, first: &FlightInput) -> Result<Self, String> {
         let s = &cfg.scenario;
-        FlightCore::new(s.backstepping, s.estimator, first.t0)
+        Flight::new(s.backstepping, s.estimator, Nanos::from_secs(first.t0))
             .map(Self)
             .map_err(|e| e.to_string())
     }
 
     fn step(&mut self, seq: u64, i: &FlightInput) -> Vec<u8> {
-        let tick = self.0.tick(i.t, i.dt, &i.frames, i.end, i.desired.as_ref());
-        as_recorded(tick.estimate, seq, i.t)
+        let tick = self.0.tick(Nanos::from_secs(i.t), &i.inputs);
+        as_recorded(uav_estimate_sample(&tick.estimate), seq, i.t)
     }
 }

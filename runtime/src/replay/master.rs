@@ -1,29 +1,29 @@
-//! The master loop replayed: `master/inputs` through [`MasterCore`],
+//! The master loop replayed: `master/inputs` through [`Master`],
 //! compared on `master/state`.
 
+use nalgebra::Vector3;
 use teleop_drivers::traits::HapticReading;
+use teleop_roles::Nanos;
+use teleop_roles::uav::{Master, MasterInputs};
 use teleop_topics::{MASTER_MAX_PACKETS, MasterState, streams};
 
 use super::json_tokens::Fields;
 use super::rt::{Replayed, as_recorded};
 use crate::config::RunConfig;
-use crate::loops::master_core::{Feedback, MasterCore};
+use crate::loops::master::{feedback, haptic_sample, master_state};
 use crate::loops::v3;
 use crate::record::json::JsonMessage;
 
 /// One recorded master tick's inputs, read back exactly.
 pub struct MasterInput {
     t: f64,
-    dt: f64,
     t0: f64,
     force_limit: f64,
-    reading: Option<HapticReading>,
-    packets: [Feedback; MASTER_MAX_PACKETS],
-    n: usize,
+    inputs: MasterInputs,
 }
 
-/// [`MasterCore`] as `teleop replay` steps it.
-pub struct MasterReplay(MasterCore);
+/// [`Master`] as `teleop replay` steps it.
+pub struct MasterReplay(Master);
 
 impl Replayed for MasterReplay {
     const NAME: &'static str = "master";
@@ -36,58 +36,57 @@ impl Replayed for MasterReplay {
         if n > MASTER_MAX_PACKETS {
             return None;
         }
-        let mut packets = [Feedback::default(); MASTER_MAX_PACKETS];
-        for (i, p) in packets.iter_mut().enumerate().take(n) {
-            *p = Feedback {
-                session: f.packet_session(i)?,
-                seq: f.u64_at("packet_seq", i)?,
-                sample: f.f64s("packet_sample", 3 * i)?,
-            };
+        let mut inputs = MasterInputs {
+            dt: Nanos::from_secs(f.f64("dt")?),
+            ..Default::default()
+        };
+        for i in 0..n {
+            inputs.feedback.push(feedback(
+                f.packet_session(i)?,
+                f.u64_at("packet_seq", i)?,
+                &f.f64s("packet_sample", 3 * i)?,
+            ));
         }
         let released_at = if f.u32("released")? != 0 {
             Some(v3(&f.f64s("released_position", 0)?))
         } else {
             None
         };
-        let reading = if f.u32("reading_ok")? != 0 {
-            Some(HapticReading {
+        inputs.reading = if f.u32("reading_ok")? != 0 {
+            Some(haptic_sample(&HapticReading {
                 t: f.f64("reading_t")?,
                 position: v3(&f.f64s("position", 0)?),
                 velocity: v3(&f.f64s("velocity", 0)?),
                 buttons: f.u32("buttons")?,
                 released_at,
-            })
+            }))
         } else {
             None
         };
         Some(MasterInput {
             t: f.f64("t")?,
-            dt: f.f64("dt")?,
             t0: f.f64("t0")?,
             force_limit: f.f64("force_limit")?,
-            reading,
-            packets,
-            n,
+            inputs,
         })
     }
 
     fn build(cfg: &RunConfig, first: &MasterInput) -> Result<Self, String> {
         let s = &cfg.scenario;
-        MasterCore::new(
+        Master::new(
             s.master,
+            Vector3::zeros(),
             s.watchdog,
-            s.link.master_to_slave.send_period,
+            Nanos::from_secs(s.link.master_to_slave.send_period),
             first.force_limit,
-            first.t0,
+            Nanos::from_secs(first.t0),
         )
         .map(Self)
         .map_err(|e| e.to_string())
     }
 
     fn step(&mut self, seq: u64, i: &MasterInput) -> Vec<u8> {
-        let tick = self
-            .0
-            .tick(i.t, i.dt, i.reading.as_ref(), &i.packets[..i.n]);
-        as_recorded(tick.state, seq, i.t)
+        let tick = self.0.tick(Nanos::from_secs(i.t), &i.inputs);
+        as_recorded(master_state(&tick.books), seq, i.t)
     }
 }

@@ -4,9 +4,9 @@
 //! packets, motion-capture frames, the trajectory read) and every output
 //! it published (`master/state`, `vp/state`, `uav/estimate`);
 //! [`rt::replay`] feeds each loop's inputs in order to a fresh core
-//! ([`MasterCore`](crate::loops::master_core::MasterCore),
-//! [`VpCore`](crate::loops::vp_core::VpCore),
-//! [`FlightCore`](crate::loops::flight_core::FlightCore)) built from the
+//! ([`Master`](teleop_roles::uav::Master),
+//! [`VirtualEnvironment`](teleop_roles::uav::VirtualEnvironment),
+//! [`Flight`](teleop_roles::uav::Flight), the roles' cores) built from the
 //! recorded config, on the recorded clock, and compares each output it
 //! produces, serialised as the recorder serialises it, byte for byte with
 //! the recorded one. A `teleop sim --mcap` recording is re-run from its

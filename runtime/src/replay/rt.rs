@@ -13,8 +13,8 @@ use super::virtual_point::VpReplay;
 use teleop_topics::{Header, Stamped};
 
 use crate::config::RunConfig;
-use crate::loops::nanos;
 use crate::record::json::JsonMessage;
+use teleop_roles::Nanos;
 
 /// Why a recording cannot be replayed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -147,7 +147,7 @@ pub trait Replayed: Sized {
 pub fn as_recorded<T: JsonMessage + Stamped>(mut sample: T, seq: u64, t: f64) -> Vec<u8> {
     *sample.header_mut() = Header {
         seq,
-        t_ns: nanos(t),
+        t_ns: Nanos::from_secs(t).0,
     };
     serde_json::to_vec(&sample.to_json()).unwrap_or_default()
 }

@@ -6,8 +6,9 @@ use serde_json::{Value, json};
 use teleop_sim::summary::Summary;
 
 use crate::executor::Histogram;
-use crate::link::{DelayStats, PeerSession, SessionLedger};
-use crate::loops::session_energy::SessionEnergy;
+use teleop_roles::session::{PeerSession, SessionEnergy, SessionLedger};
+
+use crate::link::DelayStats;
 
 /// How a one-way delay is to be read: relay stamp minus packet stamp.
 pub const ONE_WAY_CLOCKS: &str = "one host only: the receiving relay's CLOCK_MONOTONIC minus the sender's; meaningless across hosts (see the round trip)";
@@ -39,7 +40,7 @@ pub fn one_way_json(d: &DelayStats) -> Value {
 
 fn row_json(r: &PeerSession) -> Value {
     json!({
-        "id": session_hex(r.id), "first_t": r.first_t, "last_t": r.last_t,
+        "id": session_hex(r.id), "first_t": r.first_t.secs(), "last_t": r.last_t.secs(),
         "received": r.received, "accepted": r.accepted, "rejected": r.rejected,
         "received_before_first_accept": r.before_first_accept,
     })

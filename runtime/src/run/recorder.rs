@@ -29,10 +29,11 @@ use teleop_topics::{
 
 use super::silence::{Silence, StreamWatch, silent_after};
 use crate::executor::{Clock, MonotonicClock, Periodic};
-use crate::loops::{nanos, secs, v3};
+use crate::loops::v3;
 use crate::record::json::JsonMessage;
 use crate::record::run_trace::RunTrace;
 use crate::record::sink::TopicSink;
+use teleop_roles::Nanos;
 
 /// Master states and device states kept to pair them for the storage
 /// check (the master's state names the device reading it used).
@@ -132,7 +133,7 @@ pub fn record(
         None => (None, None),
     };
     let clock = MonotonicClock::new();
-    let period_ns = nanos(cfg.run.record_period).max(1);
+    let period_ns = Nanos::from_secs(cfg.run.record_period).0.max(1);
     let first = t_origin_ns.map_or_else(|| clock.now(), |o| o.max(clock.now()));
     let mut timer = Periodic::with_start(clock, period_ns, first)
         .map_err(|e| format!("recorder: run.record_period: {e}"))?;
@@ -414,7 +415,7 @@ impl Recorder<'_> {
         let Some(origin) = self.origin.filter(|o| now_ns >= *o && now_ns < self.end) else {
             return;
         };
-        let t = secs(now_ns - origin);
+        let t = Nanos(now_ns - origin).secs();
         let w = &self.watches.0;
         let ready = w[..TRACED].iter().all(StreamWatch::seen) || t >= START_GRACE;
         if !(self.began || ready) {

@@ -5,16 +5,17 @@ use std::sync::Arc;
 
 use teleop_drivers::lifecycle::Lifecycle;
 use teleop_link::wire::{Direction, SampleKind};
+use teleop_roles::session::{SESSION_ROWS, SessionEnergy, SessionLedger};
 use teleop_topics::{Node, streams};
 
 use super::thread::RtLoop;
 use crate::config::RunConfig;
-use crate::link::{LinkReceiver, ReceiverCounts, SESSION_ROWS, SessionLedger};
+use crate::link::{LinkReceiver, ReceiverCounts};
 use crate::loops::flight::{FlightCounts, FlightLoop, FlightPorts};
 use crate::loops::master::{MasterCounts, MasterLoop, MasterOutputs};
 use crate::loops::plant::{PlantCounts, PlantLoop};
-use crate::loops::session_energy::SessionEnergy;
-use crate::loops::virtual_point::{VpCounts, VpLoop, VpPorts, VpSettings};
+use crate::loops::virtual_point::{VpCounts, VpLoop, VpPorts};
+use teleop_roles::uav::VeSettings;
 
 /// The name of the vehicle's body in the motion-capture frames.
 pub const UAV_BODY: &str = "uav";
@@ -208,9 +209,9 @@ pub fn virtual_point(
                 .publisher(&streams::VP_INPUTS)
                 .map_err(e("virtual point"))?,
         };
-        let settings = VpSettings {
+        let settings = VeSettings {
             start_held,
-            ..VpSettings::of(&cfg.scenario)
+            ..cfg.scenario.ve_settings()
         };
         VpLoop::new(&settings, ports, t0, session).map_err(e("virtual point"))
     }

@@ -20,8 +20,8 @@ use crate::executor::pool;
 use crate::executor::{
     Clock, LoopReport, MonotonicClock, Periodic, Refusal, RtSettings, Steal, apply, read_cpu_times,
 };
-use crate::loops::secs;
 use crate::supervisor::Heartbeat;
+use teleop_roles::Nanos;
 
 /// A loop a run drives: `tick` every period, `safe_stop` once at the end.
 pub trait RtLoop {
@@ -132,7 +132,7 @@ where
     let mut diag = node
         .publisher(&streams::DIAG_LOOPS)
         .map_err(|e| LoopFailure::Init(format!("{}: {e}", spec.name)))?;
-    let mut body = init(&node, secs(spec.start_ns))
+    let mut body = init(&node, Nanos(spec.start_ns).secs())
         .map_err(|e| LoopFailure::Init(format!("{}: {e}", spec.name)))?;
     // From here on the loop's small allocations (iceoryx2's per-sample
     // `Arc`) come from a pool touched now; the report says whether any
@@ -146,7 +146,7 @@ where
         .with_spin_tail(spec.spin_tail_ns);
     let name = LoopName::new(spec.name);
     let per_second = (1_000_000_000 / spec.period_ns).max(1);
-    let period = secs(spec.period_ns);
+    let period = Nanos(spec.period_ns).secs();
     let start = read_cpu_times();
     let mut stall = spec.stall;
     while !stop.load(Ordering::Relaxed) {
@@ -154,7 +154,7 @@ where
         if tick.deadline >= spec.end_ns {
             break;
         }
-        body.tick(secs(tick.woke), period * (tick.missed + 1) as f64);
+        body.tick(Nanos(tick.woke).secs(), period * (tick.missed + 1) as f64);
         if let Some((at, ns)) = stall
             && tick.woke >= at
         {
@@ -173,7 +173,7 @@ where
     }
     let t_end = periodic.clock().now();
     let pool_after = pool::stats();
-    body.safe_stop(secs(t_end));
+    body.safe_stop(Nanos(t_end).secs());
     let end = read_cpu_times();
     let steal = start.and_then(|s| end.map(|e| Steal::between(s, e)));
     let fraction = steal.as_ref().map_or(-1.0, Steal::fraction);

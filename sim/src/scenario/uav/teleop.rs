@@ -18,6 +18,8 @@ use teleop_control::pspm::SequenceGate;
 use teleop_control::uav::DesiredTrajectory;
 use teleop_control::virtual_point::{VirtualPoint, VirtualPointParams};
 use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
+use teleop_roles::Nanos;
+use teleop_roles::uav::VeSettings;
 
 use super::balance::{Balance, BooksSample};
 use super::reengage::{Presses, Reengage};
@@ -174,6 +176,22 @@ impl Config {
     pub fn presses(&self) -> Presses {
         let cut = self.link_cut.map(|c| (c.reengage_at, c.reengage_for));
         Presses::new(cut, self.reengage)
+    }
+
+    /// The virtual environment's settings (§4.3.1), starting engaged
+    /// (the run's scheduled start; set
+    /// [`start_held`](VeSettings::start_held) otherwise).
+    pub fn ve_settings(&self) -> VeSettings {
+        VeSettings {
+            virtual_point: self.virtual_point,
+            watchdog: self.watchdog,
+            start: Vector3::from(self.start),
+            period: Nanos::from_secs(self.loops.virtual_point),
+            send_period: Nanos::from_secs(self.link.slave_to_master.send_period),
+            landing_speed: self.checks.landing_speed,
+            ground_z: self.quadrotor.ground_z,
+            start_held: false,
+        }
     }
 
     /// The flight-stack sections as one [`FlightConfig`].

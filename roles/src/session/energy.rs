@@ -10,7 +10,7 @@
 
 use teleop_control::master::HapticMaster;
 
-use crate::link::{PeerSession, SESSION_ROWS, SessionLedger};
+use super::ledger::{PeerSession, SESSION_ROWS, SessionLedger};
 
 /// The master PSPM's cumulative books at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

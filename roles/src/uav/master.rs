@@ -1,9 +1,10 @@
-//! The master loop's tick as a pure function of its state and inputs
-//! (Drake style): [`MasterCore::tick`] takes the clock, the device reading
-//! and the feedback packets, and returns the force, the `q(k)` sends and
-//! the `master/state` sample. [`MasterLoop`](super::master::MasterLoop)
-//! calls it with what its device and link gave; `teleop replay` calls it
-//! with what a recording holds, so both run the very same code.
+//! The haptic master of the UAV teleoperation (§4.3.2, 1 kHz): one tick
+//! is the device reading, the feedback receptions through the session
+//! gate and PSPM (Algorithm 1, (4.38)), the law (4.36)-(4.37), the force
+//! saturated at the device limit, and the `q(k)` sends that are due.
+//!
+//! Receptions come first, then the law, so the force held over the coming
+//! period uses the set-position PSPM has just paid for.
 //!
 //! A feedback packet of a new slave session (the slave restarted) resets
 //! PSPM's sequence gate ([`HapticMaster::new_session`]; `E(k)`, `ȳ(k)`
@@ -13,31 +14,132 @@
 
 use nalgebra::Vector3;
 use teleop_control::master::{HapticMaster, HapticParams};
-use teleop_control::watchdog::{LinkWatchdog, WatchdogParams};
-use teleop_drivers::traits::HapticReading;
+use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
 use teleop_link::Admission;
-use teleop_roles::SendTimer;
-use teleop_sim::scenario::uav::teleop::link_state_code;
-use teleop_topics::{MasterState, UpSample, all_finite, flags};
 
-use super::session_energy::{SessionEnergy, SessionMarks};
-use super::{arr, nanos, v3};
-use crate::link::{SESSION_ROWS, SessionLedger};
+use crate::received::Received;
+use crate::send_timer::SendTimer;
+use crate::session::{SESSION_ROWS, SessionEnergy, SessionLedger, SessionMarks};
+use crate::time::Nanos;
 
-/// A feedback packet as the law uses it: its number and sample.
+/// The feedback packets one master tick takes at most (more wait a tick).
+pub const MAX_FEEDBACK: usize = 8;
+
+/// The `q(k)` sends one tick makes at most (a tick later than several
+/// send periods sends this many, each its own packet).
+pub const MAX_SENDS: u64 = 4;
+
+/// One reading of the haptic device (the Phantom of (4.34)).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HapticSample {
+    /// When the device was read.
+    pub t: Nanos,
+    /// Tip position `q` \[m\].
+    pub position: Vector3<f64>,
+    /// Tip velocity `q̇` \[m/s\].
+    pub velocity: Vector3<f64>,
+    /// The operator asks to re-engage after a link loss (a button).
+    pub reengage: bool,
+    /// The device's amplifier let go of the last force: zero force since
+    /// the tip was here \[m\] (booked as such, errata 8-9).
+    pub released_at: Option<Vector3<f64>>,
+}
+
+impl HapticSample {
+    /// True if the law can use it (finite position and velocity).
+    pub fn usable(&self) -> bool {
+        self.position
+            .iter()
+            .chain(self.velocity.iter())
+            .all(|v| v.is_finite())
+    }
+}
+
+/// A feedback packet `y(k)` (4.35) as the law uses it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Feedback {
     /// The slave's session (the session gate's).
     pub session: u64,
-    /// Sequence number (PSPM's gate).
+    /// Sequence number (PSPM's gate, Algorithm 1).
     pub seq: u64,
-    /// The slave's position \[m\].
-    pub sample: [f64; 3],
+    /// `y(k)` \[m\].
+    pub sample: Vector3<f64>,
 }
 
-/// What the core counted.
+/// The inputs of one master tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MasterInputs {
+    /// Time since the last tick (the law's step of (4.36)).
+    pub dt: Nanos,
+    /// The device reading (`None`: the read failed).
+    pub reading: Option<HapticSample>,
+    /// The feedback packets delivered since the last tick, in order.
+    pub feedback: Received<Feedback, MAX_FEEDBACK>,
+}
+
+/// A `q(k)` packet to send (4.35): its number and session are the
+/// sender's.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct QPacket {
+    /// The device position `q(k)` \[m\].
+    pub q: Vector3<f64>,
+    /// When the device was read (the sample's origin).
+    pub origin_t: Nanos,
+    /// The operator asks to re-engage.
+    pub reengage: bool,
+}
+
+/// The master's books after a tick: what the energy checks of Th. 4.2 i
+/// and (4.39) read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MasterBooks {
+    /// `q` \[m\].
+    pub q: Vector3<f64>,
+    /// The force written `τ` (4.36), saturated \[N\].
+    pub tau: Vector3<f64>,
+    /// PSPM's set-position `ȳ(k)` (2.3) \[m\].
+    pub ybar: Vector3<f64>,
+    /// The reservoir `E(k)` (4.38) \[J\].
+    pub energy: f64,
+    /// The spring energy `P̄` at `q` \[J\].
+    pub spring_energy: f64,
+    /// Dissipation recorded, not yet credited (errata 8) \[J\].
+    pub pending_dissipation: f64,
+    /// Energy no reservoir covered \[J\].
+    pub deficit: f64,
+    /// Receptions PSPM accepted.
+    pub accepted: u64,
+    /// Of those, modulated.
+    pub modulated: u64,
+    /// Refused by PSPM's or the session gate.
+    pub rejected: u64,
+    /// Device readings refused.
+    pub bad_readings: u64,
+    /// The reading's time (0 if none was usable).
+    pub reading_t: Nanos,
+    /// The master's link watchdog.
+    pub link_state: LinkState,
+}
+
+/// What one master tick produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MasterOutputs {
+    /// Force to write to the device \[N\].
+    pub tau: Vector3<f64>,
+    /// How many `q(k)` packets to send this tick (each is `send`).
+    pub sends: u64,
+    /// The packet to send.
+    pub send: QPacket,
+    /// The books after the tick.
+    pub books: MasterBooks,
+    /// The last of this tick's feedback packets PSPM accepted (the one to
+    /// echo back), if any.
+    pub echo: Option<usize>,
+}
+
+/// What the master counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct CoreCounts {
+pub struct MasterCounts {
     /// Device readings refused (error or non-finite).
     pub bad_readings: u64,
     /// Feedback packets given to the law.
@@ -54,24 +156,9 @@ pub struct CoreCounts {
     pub releases: u64,
 }
 
-/// What one tick produced.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MasterTick {
-    /// Force to write to the device \[N\].
-    pub tau: Vector3<f64>,
-    /// How many `q(k)` packets to send this tick (each is `send`).
-    pub sends: u64,
-    /// The packet to send (header left to the publisher).
-    pub send: UpSample,
-    /// The state to publish (header left to the publisher).
-    pub state: MasterState,
-    /// The last of this tick's `packets` PSPM accepted (the one to echo
-    /// back), if any.
-    pub echo: Option<usize>,
-}
-
-/// The master's law, watchdog and send timer, stepped by [`tick`](Self::tick).
-pub struct MasterCore {
+/// The haptic master (4.36)-(4.38): the law, the session ledger, the link
+/// watchdog and the `q(k)` send timer, stepped by [`tick`](Self::tick).
+pub struct Master {
     law: HapticMaster,
     sessions: SessionLedger,
     marks: SessionMarks,
@@ -81,62 +168,51 @@ pub struct MasterCore {
     tau: Vector3<f64>,
     /// The law has stepped at least once (its books have begun).
     stepped: bool,
-    counts: CoreCounts,
+    counts: MasterCounts,
 }
 
-impl MasterCore {
-    /// The core with the law `params`, the link `watchdog`, `q(k)` sent
-    /// every `send_period` seconds, the force saturated at `force_limit`,
-    /// started at `t0` (seconds).
+impl Master {
+    /// The master with the law `params` (its set-position at `q0`), the
+    /// link `watchdog`, `q(k)` sent every `send_period`, the force
+    /// saturated at `force_limit` \[N\], started at `t0`.
     pub fn new(
         params: HapticParams,
+        q0: Vector3<f64>,
         watchdog: WatchdogParams,
-        send_period: f64,
+        send_period: Nanos,
         force_limit: f64,
-        t0: f64,
+        t0: Nanos,
     ) -> Result<Self, teleop_control::ParamError> {
         Ok(Self {
-            law: HapticMaster::new(params, Vector3::zeros())?,
+            law: HapticMaster::new(params, q0)?,
             sessions: SessionLedger::new(),
             marks: SessionMarks::new(),
-            watchdog: LinkWatchdog::new(watchdog, t0)?,
-            timer: SendTimer::from_secs(send_period)?.with_phase(nanos(t0)),
+            watchdog: LinkWatchdog::new(watchdog, t0.secs())?,
+            timer: SendTimer::new(send_period.0)?.with_phase(t0.0),
             force_limit,
             tau: Vector3::zeros(),
             stepped: false,
-            counts: CoreCounts::default(),
+            counts: MasterCounts::default(),
         })
     }
 
-    /// True if the law can use `reading` (finite position and velocity);
-    /// the loop takes feedback packets from the link only then.
-    pub fn usable(reading: &HapticReading) -> bool {
-        all_finite(reading.position.as_slice()) && all_finite(reading.velocity.as_slice())
-    }
-
-    /// One tick at `t` after `dt` seconds: the receptions `packets`
-    /// through PSPM, the law, the sends due. A `reading` that is `None`
-    /// (read error) or not [`usable`](Self::usable) gives zero force and
-    /// ignores `packets`. A stretch in which the device pushed nothing is
-    /// booked as such ([`HapticMaster::release`]) from where the reading
-    /// says it began (`released_at`: the amplifier let go of a stale
-    /// force, or applied this loop's safe zero); a device that does not
-    /// say leaves the books assuming the last force held. Allocation-free.
-    pub fn tick(
-        &mut self,
-        t: f64,
-        dt: f64,
-        reading: Option<&HapticReading>,
-        packets: &[Feedback],
-    ) -> MasterTick {
-        let mut reading_t_ns = 0;
+    /// One tick at `now`: the receptions through PSPM, the law, the sends
+    /// due. A reading that is `None` (read error) or not
+    /// [`usable`](HapticSample::usable) gives zero force and ignores the
+    /// packets. A stretch in which the device pushed nothing is booked as
+    /// such ([`HapticMaster::release`]) from where the reading says it
+    /// began; a device that does not say leaves the books assuming the
+    /// last force held. Allocation-free.
+    pub fn tick(&mut self, now: Nanos, inputs: &MasterInputs) -> MasterOutputs {
+        let t = now.secs();
+        let mut reading_t = Nanos::ZERO;
         let mut q = Vector3::zeros();
         let mut sends = 0;
-        let mut send = UpSample::default();
+        let mut send = QPacket::default();
         let mut echo = None;
-        match reading {
-            Some(r) if Self::usable(r) => {
-                reading_t_ns = nanos(r.t);
+        match &inputs.reading {
+            Some(r) if r.usable() => {
+                reading_t = r.t;
                 q = r.position;
                 if let Some(x) = r.released_at
                     && self.stepped
@@ -145,23 +221,18 @@ impl MasterCore {
                     self.law.release(&x);
                 }
                 self.stepped = true;
-                echo = self.receive(t, &q, packets);
-                let out = self.law.step(dt, &q, &r.velocity);
+                echo = self.receive(now, &q, inputs.feedback.as_slice());
+                let out = self.law.step(inputs.dt.secs(), &q, &r.velocity);
                 self.tau = saturate(&out.force, self.force_limit);
                 if !out.valid {
                     self.counts.bad_readings += 1;
                 }
                 self.watchdog.update(t);
-                sends = super::due_sends(&mut self.timer, t, 4);
-                send = UpSample {
-                    q: arr(&q),
-                    origin_t_ns: reading_t_ns,
-                    flags: if r.buttons & 1 != 0 {
-                        flags::REENGAGE
-                    } else {
-                        0
-                    },
-                    ..Default::default()
+                sends = self.timer.due(now, MAX_SENDS);
+                send = QPacket {
+                    q,
+                    origin_t: r.t,
+                    reengage: r.reengage,
                 };
             }
             _ => {
@@ -172,11 +243,10 @@ impl MasterCore {
             }
         }
         let stats = self.law.stats();
-        let ybar = self.law.set_position();
-        let state = MasterState {
-            q: arr(&q),
-            tau: arr(&self.tau),
-            ybar: arr(&ybar),
+        let books = MasterBooks {
+            q,
+            tau: self.tau,
+            ybar: self.law.set_position(),
             energy: self.law.energy(),
             spring_energy: self.law.spring_energy(&q),
             pending_dissipation: self.law.pending_dissipation(),
@@ -185,26 +255,26 @@ impl MasterCore {
             modulated: self.counts.modulated,
             rejected: self.counts.rejected,
             bad_readings: self.counts.bad_readings,
-            reading_t_ns,
-            link_state: link_state_code(self.watchdog.state()) as u32,
-            ..Default::default()
+            reading_t,
+            link_state: self.watchdog.state(),
         };
-        MasterTick {
+        MasterOutputs {
             tau: self.tau,
             sends,
             send,
-            state,
+            books,
             echo,
         }
     }
 
     /// The receptions through the session gate and PSPM; the index of the
     /// last one accepted.
-    fn receive(&mut self, t: f64, q: &Vector3<f64>, packets: &[Feedback]) -> Option<usize> {
+    fn receive(&mut self, now: Nanos, q: &Vector3<f64>, packets: &[Feedback]) -> Option<usize> {
+        let t = now.secs();
         let mut echo = None;
         for (i, p) in packets.iter().enumerate() {
             self.counts.received += 1;
-            let opened = match self.sessions.admit(t, p.session) {
+            let opened = match self.sessions.admit(now, p.session) {
                 Ok(Admission::Current) => false,
                 Ok(a) => {
                     if matches!(a, Admission::Switched { .. }) {
@@ -221,7 +291,7 @@ impl MasterCore {
                     continue;
                 }
             };
-            match self.law.receive(p.seq, &v3(&p.sample), q) {
+            match self.law.receive(p.seq, &p.sample, q) {
                 Ok(a) => {
                     self.counts.accepted += 1;
                     self.counts.modulated += u64::from(a.modulated);
@@ -257,7 +327,7 @@ impl MasterCore {
     }
 
     /// The counts so far.
-    pub fn counts(&self) -> CoreCounts {
+    pub fn counts(&self) -> MasterCounts {
         self.counts
     }
 
@@ -290,14 +360,16 @@ mod tests {
 
     const OLD: u64 = 0x0A;
     const NEW: u64 = 0x0B;
+    const MS: Nanos = Nanos(1_000_000);
 
-    fn reading(t: f64) -> HapticReading {
+    fn reading(k: u64) -> HapticSample {
+        let t = Nanos(k * MS.0).secs();
         let w = 2.0 * std::f64::consts::PI;
-        HapticReading {
-            t,
+        HapticSample {
+            t: Nanos(k * MS.0),
             position: Vector3::new(0.02 * (w * t).sin(), 0.01, 0.0),
             velocity: Vector3::new(0.02 * w * (w * t).cos(), 0.0, 0.0),
-            buttons: 0,
+            reengage: false,
             released_at: None,
         }
     }
@@ -309,7 +381,7 @@ mod tests {
         if !k.is_multiple_of(5) {
             return None;
         }
-        let y = [0.01 * (k as f64 * 1e-3).cos(), -0.005, 0.0];
+        let y = Vector3::new(0.01 * (k as f64 * 1e-3).cos(), -0.005, 0.0);
         Some(match k {
             0..1000 => Feedback {
                 session: OLD,
@@ -319,7 +391,7 @@ mod tests {
             1500 => Feedback {
                 session: OLD,
                 seq: 9000,
-                sample: [0.05, 0.05, 0.05],
+                sample: Vector3::new(0.05, 0.05, 0.05),
             },
             _ => Feedback {
                 session: NEW,
@@ -339,27 +411,39 @@ mod tests {
     #[test]
     fn a_new_slave_session_is_taken_at_once_and_accounted_apart() {
         let params = HapticParams::default();
-        let mut core = MasterCore::new(params, WatchdogParams::default(), 0.005, 7.9, 0.0).unwrap();
+        let mut core = Master::new(
+            params,
+            Vector3::zeros(),
+            WatchdogParams::default(),
+            Nanos(5 * MS.0),
+            7.9,
+            Nanos::ZERO,
+        )
+        .unwrap();
         let mut twin = HapticMaster::new(params, Vector3::zeros()).unwrap();
         let mut paid = [0.0f64; 2];
         let mut energy_before_switch = f64::NAN;
         for k in 1..=2000u64 {
-            let t = k as f64 * 1e-3;
-            let r = reading(t);
-            let packets: Vec<Feedback> = feedback(k).into_iter().collect();
+            let r = reading(k);
+            let packets: Received<Feedback, MAX_FEEDBACK> = feedback(k).into_iter().collect();
             if k == 1000 {
                 energy_before_switch = core.law().energy();
                 twin.new_session();
             }
-            for p in &packets {
+            for p in packets.as_slice() {
                 if p.session == OLD && k >= 1000 {
                     continue; // the replay: refused by the session gate
                 }
-                let a = twin.receive(p.seq, &v3(&p.sample), &r.position).unwrap();
+                let a = twin.receive(p.seq, &p.sample, &r.position).unwrap();
                 paid[usize::from(p.session == NEW)] += a.energy_jump;
             }
-            twin.step(1e-3, &r.position, &r.velocity);
-            core.tick(t, 1e-3, Some(&r), &packets);
+            twin.step(MS.secs(), &r.position, &r.velocity);
+            let inputs = MasterInputs {
+                dt: MS,
+                reading: Some(r),
+                feedback: packets,
+            };
+            core.tick(r.t, &inputs);
             if k == 1000 {
                 assert_eq!(core.law().energy(), twin.energy(), "the same law");
                 assert_eq!(core.counts().rejected, 0, "the new slave's first packet");
