@@ -359,7 +359,9 @@ impl VirtualEnvironment {
         };
     }
 
-    fn state(&self) -> VeState {
+    /// The state as the last tick left it (before the first: the virtual
+    /// point at the start, unplaced).
+    pub fn state(&self) -> VeState {
         VeState {
             desired: self.desired,
             p: self.out.p,

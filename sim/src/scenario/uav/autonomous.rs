@@ -3,6 +3,8 @@
 
 use serde::Deserialize;
 use teleop_control::uav::{FigureEight, figure_eight};
+use teleop_roles::Nanos;
+use teleop_roles::uav::flight::Desired;
 
 use super::rig::{FlightConfig, FlightRig};
 use crate::figure::Panel;
@@ -133,15 +135,26 @@ pub(super) fn run(
         ("wind2", "N"),
     ]);
     let dt_plant = cfg.loops.plant;
+    let bs_period = Nanos::from_secs(cfg.loops.backstepping);
     let record_every = (cfg.run.record_period / dt_plant).round().max(1.0) as u64;
     let steps = (cfg.run.duration / dt_plant).round() as u64;
     for i in 0..steps {
         deck.step(i)?;
         let (t_ns, due) = ls.tick();
-        let t = t_ns as f64 * 1e-9;
+        let now = Nanos(t_ns);
+        let t = now.secs();
         rig.sense(t, &mut deck);
         if due.is_due(bs_id) {
-            rig.control(t, cfg.loops.backstepping, &figure_eight(&reference, t));
+            // The reference, fresh at every tick, of a placed virtual
+            // point (the flight role follows it).
+            let desired = Desired {
+                t: now,
+                trajectory: figure_eight(&reference, t),
+                landed: false,
+                placed: true,
+                origin_t: now,
+            };
+            rig.control(now, bs_period, Some(desired));
         }
         if i % record_every == 0 {
             let s = rig.quad.state();
@@ -160,9 +173,9 @@ pub(super) fn run(
                 -d.z,
                 (s.position - d).norm(),
                 c.thrust,
-                c.body_rates.x,
-                c.body_rates.y,
-                c.body_rates.z,
+                c.rates.x,
+                c.rates.y,
+                c.rates.z,
                 w.x,
                 w.y,
             ]);
@@ -202,7 +215,7 @@ pub(super) fn run(
     }
     summary.figure("rms_error_after_settle_m", rms_after(&t, &err, settle));
     summary.figure("max_error_m", max_after(&t, &err, 0.0));
-    summary.figure("saturated_commands", rig.saturated_commands as f64);
+    summary.figure("saturated_commands", rig.flight.counts().saturated as f64);
     let robust = teleop_control::uav::robustness(
         &cfg.backstepping,
         cfg.backstepping.mass_estimate / cfg.quadrotor.true_mass - 1.0,

@@ -1,12 +1,16 @@
 //! The slave-side flight stack shared by every UAV scenario: the
-//! quadrotor (4.1)-(4.2), wind, the Vicon model, the delayed-mocap
-//! estimator and the backstepping controller (4.15), wired as in §5.2.
+//! quadrotor (4.1)-(4.2), wind and the Vicon model as the plant, around
+//! the flight role of `teleop_roles` (the delayed-mocap estimator and the
+//! backstepping controller (4.15), the very tick the runtime's flight loop
+//! runs), wired as in §5.2.
 
 use nalgebra::Vector3;
-use teleop_control::uav::{
-    Backstepping, BacksteppingParams, DesiredTrajectory, EstimatorParams, MocapEstimator,
-    UavCommand, UavState,
-};
+use teleop_control::uav::{BacksteppingParams, EstimatorParams};
+use teleop_roles::Nanos;
+use teleop_roles::received::Received;
+use teleop_roles::uav::flight::{Command, Desired, MAX_FRAMES, MocapEnd, MocapFrame};
+use teleop_roles::uav::virtual_environment::UavEstimate;
+use teleop_roles::uav::{Flight, FlightInputs, FlightOutputs};
 
 use crate::plant::{Quadrotor, QuadrotorInput, QuadrotorParams, Wind, WindParams};
 use crate::rng::Rng;
@@ -31,30 +35,26 @@ pub struct FlightConfig {
     pub backstepping: BacksteppingParams,
 }
 
-/// The flight stack, stepped by the scenario's lockstep loop.
+/// The flight stack, stepped by the scenario's lockstep loop: the plant
+/// and its sensors around the flight role.
 pub struct FlightRig {
     /// The simulated vehicle.
     pub quad: Quadrotor,
     wind: Wind,
     mocap: Mocap,
     last_frame: Option<u64>,
-    /// The estimator the controller reads.
-    pub estimator: MocapEstimator,
-    /// The controller.
-    pub controller: Backstepping,
-    /// The command currently applied (held between controller ticks).
-    pub command: UavCommand,
+    /// The flight role (estimator and backstepping law).
+    pub flight: Flight,
+    /// The frames sensed since the role's last tick, oldest first.
+    frames: Received<MocapFrame, MAX_FRAMES>,
+    /// The command currently applied (held between the role's ticks, and
+    /// kept when the role writes none: the simulated vehicle has no
+    /// failsafe of its own).
+    pub command: Command,
     disturbance: Vector3<f64>,
-    /// Controller ticks whose command carried a saturation flag.
-    pub saturated_commands: u64,
-    /// Controller ticks that had no estimate yet (hover was held).
-    pub blind_ticks: u64,
-    /// The last prediction `(t, state)`: the forward prediction is the
-    /// costliest part of a slave tick, and several consumers read it at
-    /// the same instant.
-    cached: Option<(f64, UavState)>,
-    /// The estimate the controller used at its last tick.
-    last_estimate: Option<UavState>,
+    /// The role's newest estimate, not yet read by the virtual
+    /// environment.
+    estimate: Option<UavEstimate>,
 }
 
 impl FlightRig {
@@ -64,34 +64,28 @@ impl FlightRig {
         let wind = Wind::new(cfg.wind, Rng::fork(seed, "wind")).map_err(|e| invalid("wind", e))?;
         let mocap =
             Mocap::new(cfg.mocap, Rng::fork(seed, "mocap")).map_err(|e| invalid("mocap", e))?;
-        let estimator = MocapEstimator::new(cfg.estimator).map_err(|e| invalid("estimator", e))?;
-        let hover = cfg.backstepping.hover_thrust();
-        let controller =
-            Backstepping::new(cfg.backstepping, hover).map_err(|e| invalid("backstepping", e))?;
-        let command = UavCommand {
-            thrust: hover,
-            body_rates: Vector3::zeros(),
-            flags: Default::default(),
+        let flight = Flight::new(cfg.backstepping, cfg.estimator, Nanos::ZERO)
+            .map_err(|e| invalid("backstepping", e))?;
+        let command = Command {
+            thrust: cfg.backstepping.hover_thrust(),
+            rates: Vector3::zeros(),
         };
         Ok(Self {
             quad,
             wind,
             mocap,
             last_frame: None,
-            estimator,
-            controller,
+            flight,
+            frames: Received::new(),
             command,
             disturbance: Vector3::zeros(),
-            saturated_commands: 0,
-            blind_ticks: 0,
-            cached: None,
-            last_estimate: None,
+            estimate: None,
         })
     }
 
     /// Sensors at time `t`: the Vicon samples the true pose and the newest
-    /// frame whose latency has elapsed goes to the estimator.
-    /// The frame comes from `deck`: the Vicon model's, or a tape's.
+    /// frame whose latency has elapsed is kept for the flight role's next
+    /// tick. The frame comes from `deck`: the Vicon model's, or a tape's.
     pub fn sense(&mut self, t: f64, deck: &mut Deck<'_>) {
         let s = self.quad.state();
         let pose = Pose {
@@ -115,54 +109,38 @@ impl FlightRig {
         });
         if let Some(f) = frame {
             let (position, attitude) = f.pose();
-            self.estimator.frame(f.t_capture, &position, &attitude);
-            self.cached = None;
+            self.frames.push(MocapFrame {
+                t: Nanos::from_secs(f.t_capture),
+                position,
+                attitude,
+            });
         }
     }
 
-    /// One backstepping tick at `t` toward `desired`.
-    pub fn control(&mut self, t: f64, dt: f64, desired: &DesiredTrajectory) {
-        match self.estimate(t) {
-            Some(state) => {
-                self.last_estimate = Some(state);
-                self.command = self.controller.step(dt, &state, desired);
-                if !self.command.flags.is_empty() {
-                    self.saturated_commands += 1;
-                }
-            }
-            None => {
-                self.blind_ticks += 1;
-                self.controller.hover();
-                self.command.thrust = self.controller.thrust();
-                self.command.body_rates = Vector3::zeros();
-            }
+    /// One tick of the flight role at `now`, `dt` after the last, on the
+    /// frames sensed since and the `desired` trajectory read (`None`:
+    /// nothing new). Its command is applied from now on.
+    pub fn control(&mut self, now: Nanos, dt: Nanos, desired: Option<Desired>) -> FlightOutputs {
+        let inputs = FlightInputs {
+            dt,
+            frames: self.frames,
+            end: MocapEnd::Drained,
+            desired,
+        };
+        self.frames.clear();
+        let out = self.flight.tick(now, &inputs);
+        if let Some(c) = out.command {
+            self.command = c;
         }
-        self.estimator
-            .command(t, self.command.thrust, &self.command.body_rates);
-        self.cached = None;
+        self.estimate = Some(out.estimate.at(now));
+        out
     }
 
-    /// The estimator's state at `t`, cached per instant (the forward
-    /// prediction is the costliest part of a slave tick and several
-    /// consumers read it at the same instant).
-    pub fn estimate(&mut self, t: f64) -> Option<UavState> {
-        if let Some((tc, s)) = self.cached
-            && tc == t
-        {
-            return Some(s);
-        }
-        let s = self.estimator.estimate(t)?;
-        self.cached = Some((t, s));
-        Some(s)
-    }
-
-    /// Cut the motors to the controller's minimum thrust (after landing).
-    pub fn idle(&mut self, t: f64) {
-        self.command.thrust = self.controller.params().lambda_min;
-        self.command.body_rates = Vector3::zeros();
-        self.estimator
-            .command(t, self.command.thrust, &self.command.body_rates);
-        self.cached = None;
+    /// The role's newest estimate if it is new since the last call (what
+    /// the virtual environment reads, as from the runtime's
+    /// `uav/estimate`).
+    pub fn take_estimate(&mut self) -> Option<UavEstimate> {
+        self.estimate.take()
     }
 
     /// Integrate the vehicle over `dt` with the held command and the
@@ -172,7 +150,7 @@ impl FlightRig {
         self.disturbance = deck.wind(|| wind.step(dt))?;
         let input = QuadrotorInput {
             thrust: self.command.thrust,
-            rates: self.command.body_rates,
+            rates: self.command.rates,
             disturbance: self.disturbance,
         };
         self.quad
@@ -183,14 +161,5 @@ impl FlightRig {
     /// The wind force of the last step.
     pub fn disturbance(&self) -> Vector3<f64> {
         self.disturbance
-    }
-
-    /// The velocity estimate the controller used at its last tick (zero
-    /// before the first frame): the slave's feedback (4.35) reads it at the
-    /// virtual-environment rate without another forward prediction.
-    pub fn velocity_estimate(&self) -> Vector3<f64> {
-        self.last_estimate
-            .map(|s| s.velocity)
-            .unwrap_or_else(Vector3::zeros)
     }
 }

@@ -1,25 +1,26 @@
 //! Fig. 5.18: haptic teleoperation of the UAV toward a virtual obstacle
 //! over the Internet (§4.3, §5.2), and the link-loss variant.
 //!
-//! Master side (1 kHz): Phantom (4.34), hand model, the master control
-//! (4.36) with one PSPM on the received feedback `y(k)` (4.35)-(4.38).
-//! Network: one channel per direction (delay, loss, duplication,
-//! reordering). Slave side: the virtual point (4.25)-(4.28) at 100 Hz fed
-//! with the newest `q(k)`, the backstepping law (4.15) at 50 Hz flying the
-//! quadrotor after the virtual point, Vicon at 100 Hz with 200 ms latency,
-//! and a link watchdog (hold, land, deliberate re-engage).
+//! Master side (1 kHz): Phantom (4.34) and hand model around the haptic
+//! master role (the master control (4.36) with one PSPM on the received
+//! feedback `y(k)` (4.35)-(4.38)). Network: one channel per direction
+//! (delay, loss, duplication, reordering). Slave side: the virtual
+//! environment role at 100 Hz (the virtual point (4.25)-(4.28) fed with
+//! the newest `q(k)`, and a link watchdog: hold, land, deliberate
+//! re-engage), the flight role at 50 Hz (the backstepping law (4.15)
+//! flying the quadrotor after the virtual point), Vicon at 100 Hz with
+//! 200 ms latency. The roles are `teleop_roles`' cores, the very ticks the
+//! runtime's loops run; this module is their wiring in lockstep.
 
 use nalgebra::Vector3;
 use serde::Deserialize;
-use teleop_control::master::{
-    HapticMaster, HapticParams, predicted_contact_force, predicted_free_flight_force,
-};
-use teleop_control::pspm::SequenceGate;
-use teleop_control::uav::DesiredTrajectory;
-use teleop_control::virtual_point::{VirtualPoint, VirtualPointParams};
-use teleop_control::watchdog::{LinkState, LinkWatchdog, WatchdogParams};
+use teleop_control::master::{HapticParams, predicted_contact_force, predicted_free_flight_force};
+use teleop_control::virtual_point::VirtualPointParams;
+use teleop_control::watchdog::{LinkState, WatchdogParams};
 use teleop_roles::Nanos;
-use teleop_roles::uav::VeSettings;
+use teleop_roles::uav::master::{Feedback, HapticSample, MAX_FEEDBACK};
+use teleop_roles::uav::virtual_environment::{MAX_UP, UpPacket};
+use teleop_roles::uav::{Master, MasterInputs, VeInputs, VeSettings, VirtualEnvironment};
 
 use super::balance::{Balance, BooksSample};
 use super::reengage::{Presses, Reengage};
@@ -38,17 +39,10 @@ use crate::summary::{PacketCounts, Summary};
 use crate::tape::{Deck, LinkSummary, Numbered, Tape, TapedChannel, Way};
 use crate::trace::Trace;
 
-/// Master → slave packet: the device position `q(k)` and the operator's
-/// re-engage flag.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct UpPacket {
-    /// Sequence number.
-    pub seq: u64,
-    /// `q(k)` \[m\].
-    pub q: Vector3<f64>,
-    /// The operator asks to re-engage after a link loss.
-    pub reengage: bool,
-}
+/// The session id of every packet of a lockstep run (one process per
+/// side, never restarted: each side's ledger adopts it at its first
+/// packet).
+pub const SESSION: u64 = 1;
 
 impl Numbered for UpPacket {
     fn seq(&self) -> u64 {
@@ -56,16 +50,7 @@ impl Numbered for UpPacket {
     }
 }
 
-/// Slave → master packet: the feedback `y(k)` of (4.35).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DownPacket {
-    /// Sequence number.
-    pub seq: u64,
-    /// `y = (ẋ − ∂φ_o/∂pᵀ)/η` \[m\].
-    pub y: Vector3<f64>,
-}
-
-impl Numbered for DownPacket {
+impl Numbered for Feedback {
     fn seq(&self) -> u64 {
         self.seq
     }
@@ -312,42 +297,43 @@ pub(super) fn run(
     let start = Vector3::from(cfg.start);
     let mut phantom = Phantom::new(cfg.phantom).map_err(|e| invalid("phantom", e))?;
     let q0 = phantom.q();
-    let mut master = HapticMaster::new(cfg.master, q0).map_err(|e| invalid("master", e))?;
+    let mut master = Master::new(
+        cfg.master,
+        q0,
+        cfg.watchdog,
+        Nanos::from_secs(cfg.link.master_to_slave.send_period),
+        cfg.master.force_limit,
+        Nanos::ZERO,
+    )
+    .map_err(|e| invalid("master", e))?;
     let mut operator = operator_for(&cfg, seed)?
         .build()
         .map_err(|e| invalid("operator", e))?;
     let (m2s, s2m) = (Direction::MasterToSlave, Direction::SlaveToMaster);
     let up: Channel<UpPacket> = Channel::new(cfg.link.master_to_slave.clone(), m2s.rng(seed))
         .map_err(|e| invalid(m2s.key(), e))?;
-    let down: Channel<DownPacket> = Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
+    let down: Channel<Feedback> = Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
         .map_err(|e| invalid(s2m.key(), e))?;
-    let mut up_timer = up.send_timer();
-    let mut down_timer = down.send_timer();
     let mut up = TapedChannel::new(up, Way::Up);
     let mut down = TapedChannel::new(down, Way::Down);
-    let mut vp =
-        VirtualPoint::new(cfg.virtual_point, start).map_err(|e| invalid("virtual_point", e))?;
+    let mut ve = VirtualEnvironment::new(&cfg.ve_settings(), Nanos::ZERO)
+        .map_err(|e| invalid("virtual_point", e))?;
     let mut rig = FlightRig::new(&cfg.flight(), start, seed)?;
-    let mut slave_gate = SequenceGate::new();
-    let mut slave_watchdog =
-        LinkWatchdog::new(cfg.watchdog, 0.0).map_err(|e| invalid("watchdog", e))?;
-    let mut master_watchdog =
-        LinkWatchdog::new(cfg.watchdog, 0.0).map_err(|e| invalid("watchdog", e))?;
     let clearance = |p: &Vector3<f64>| clearance(&cfg, p);
 
-    let mut q_k = Vector3::zeros();
+    let master_dt = Nanos::from_secs(dt);
+    let flight_dt = Nanos::from_secs(cfg.loops.backstepping);
     let mut up_seq = 0u64;
     let mut down_seq = 0u64;
-    let (mut up_counts, mut down_counts) = (PacketCounts::default(), PacketCounts::default());
+    let (mut up_sent, mut down_sent) = (0u64, 0u64);
     let mut cut_dropped = 0u64;
-    let mut vp_out = *vp.output();
-    let mut feedback = Vector3::zeros();
-    let mut desired = DesiredTrajectory::hold(start);
-    let mut landing_z: Option<f64> = None;
-    let mut slave_state = LinkState::Engaged;
+    let mut ve_state = ve.state();
+    // The virtual environment's newest state, not yet read by the flight
+    // role (as from the runtime's `vp/state`).
+    let mut desired = None;
     let mut port_energy = 0.0;
-    let e0 = master.energy();
-    let v0 = phantom.kinetic_energy() + phantom.stop_energy() + master.spring_energy(&q0);
+    let e0 = master.law().energy();
+    let v0 = phantom.kinetic_energy() + phantom.stop_energy() + master.law().spring_energy(&q0);
     let mut balance = Balance::new(v0 + e0);
     let mut storage_margin = 0.0;
     let mut port_margin = v0 + e0;
@@ -362,51 +348,55 @@ pub(super) fn run(
     let steps = (cfg.run.duration / dt).round() as u64;
     let in_cut = |t: f64| cfg.link_cut.is_some_and(|c| t >= c.start && t < c.end);
     let presses = cfg.presses();
-    let reengage = |t: f64| presses.pressed(t);
 
     for i in 0..steps {
         deck.step(i)?;
         let (t_ns, due) = ls.tick();
-        let t = t_ns as f64 * 1e-9;
-        // ---- master, 1 kHz ----
+        let now = Nanos(t_ns);
+        let t = now.secs();
+        // ---- master role, 1 kHz ----
         if due.is_due(master_id) {
-            let q = phantom.encoder_position();
             let qd = phantom.qd();
-            while let Some(pkt) = down.deliver(&mut deck, t)? {
-                down_counts.received += 1;
-                match master.receive(pkt.seq, &pkt.y, &q) {
-                    Ok(a) => {
-                        down_counts.accepted += 1;
-                        down_counts.modulated += u64::from(a.modulated);
-                        master_watchdog.packet(t, true);
-                    }
-                    Err(_) => down_counts.rejected += 1,
-                }
+            let mut inputs = MasterInputs {
+                dt: master_dt,
+                reading: Some(HapticSample {
+                    t: now,
+                    position: phantom.encoder_position(),
+                    velocity: qd,
+                    reengage: presses.pressed(t),
+                    released_at: None,
+                }),
+                ..Default::default()
+            };
+            while inputs.feedback.len() < MAX_FEEDBACK {
+                let Some(p) = down.deliver(&mut deck, t)? else {
+                    break;
+                };
+                inputs.feedback.push(p);
             }
-            // Receptions first, then the law: the force held over the
-            // coming period must use the set-position PSPM just paid for.
-            let out = master.step(dt, &q, &qd);
-            tau = out.force;
+            let out = master.tick(now, &inputs);
+            tau = out.tau;
             // (4.39) and Th. 4.2 i) at the tick, where PSPM's books end at
             // the reading `q` (its pending term included).
             let books = BooksSample {
                 port: port_energy,
                 device: phantom.kinetic_energy() + phantom.stop_energy(),
-                spring: master.spring_energy(&q),
-                energy: master.energy(),
-                pending: master.pending_dissipation(),
+                spring: out.books.spring_energy,
+                energy: out.books.energy,
+                pending: out.books.pending_dissipation,
             };
             storage_margin = balance.sample(&books);
             port_margin = port_energy + v0 + e0 - books.energy - books.pending;
-            master_watchdog.update(t);
             human = deck.human(|| operator.force(t, &phantom.q(), &qd))?;
-            if up_timer.poll_secs(t) {
+            for _ in 0..out.sends {
                 up_seq += 1;
-                up_counts.sent += 1;
+                up_sent += 1;
                 let pkt = UpPacket {
+                    session: SESSION,
                     seq: up_seq,
-                    q,
-                    reengage: reengage(t),
+                    origin_t: out.send.origin_t,
+                    sample: out.send.q,
+                    reengage: out.send.reengage,
                 };
                 if in_cut(t) {
                     cut_dropped += 1;
@@ -415,89 +405,47 @@ pub(super) fn run(
                 }
             }
         }
-        // ---- slave: sensors, virtual point 100 Hz, backstepping 50 Hz ----
+        // ---- slave: Vicon and the virtual environment role, 100 Hz ----
         if due.is_due(vp_id) {
             // The Vicon runs at the virtual-environment rate (100 Hz).
             rig.sense(t, &mut deck);
-        }
-        while let Some(pkt) = up.deliver(&mut deck, t)? {
-            up_counts.received += 1;
-            if slave_gate.accept(pkt.seq).is_ok() && pkt.q.iter().all(|v| v.is_finite()) {
-                up_counts.accepted += 1;
-                q_k = pkt.q;
-                slave_watchdog.packet(t, pkt.reengage);
-            } else {
-                up_counts.rejected += 1;
+            let mut inputs = VeInputs {
+                estimate: rig.take_estimate(),
+                ..Default::default()
+            };
+            while inputs.packets.len() < MAX_UP {
+                let Some(p) = up.deliver(&mut deck, t)? else {
+                    break;
+                };
+                inputs.packets.push(p);
             }
-        }
-        let state = slave_watchdog.update(t);
-        if due.is_due(vp_id) {
-            let est = rig.estimate(t);
-            match state {
-                LinkState::Engaged => {
-                    if slave_state != LinkState::Engaged {
-                        // Coming back: restart the virtual point where the
-                        // UAV is, so it does not jump.
-                        if let Some(s) = est {
-                            let _ = vp.reset(s.position);
-                        }
-                        vp.resume();
-                        landing_z = None;
-                    }
-                    vp_out = vp.step(cfg.loops.virtual_point, &q_k);
-                    desired = vp_out.trajectory();
-                }
-                LinkState::Holding | LinkState::AwaitingReengage => {
-                    if landing_z.is_none() {
-                        vp.stop();
-                        vp_out = vp.step(cfg.loops.virtual_point, &q_k);
-                        desired = vp_out.trajectory();
-                    }
-                }
-                LinkState::Landing => {
-                    vp.halt();
-                    let z = landing_z.get_or_insert(desired.x.z);
-                    *z = (*z + cfg.checks.landing_speed * cfg.loops.virtual_point)
-                        .min(cfg.quadrotor.ground_z);
-                    desired = DesiredTrajectory::hold(Vector3::new(desired.x.x, desired.x.y, *z));
-                    desired.v.z = if *z < cfg.quadrotor.ground_z {
-                        cfg.checks.landing_speed
-                    } else {
-                        0.0
-                    };
+            let out = ve.tick(now, &inputs);
+            ve_state = out.state;
+            desired = Some(ve_state.desired_at(now));
+            for _ in 0..out.sends {
+                down_seq += 1;
+                down_sent += 1;
+                let pkt = Feedback {
+                    session: SESSION,
+                    seq: down_seq,
+                    sample: ve_state.feedback,
+                };
+                if in_cut(t) {
+                    cut_dropped += 1;
+                } else {
+                    down.send(&deck, t, pkt);
                 }
             }
-            slave_state = state;
-            feedback = vp.feedback(&rig.velocity_estimate());
         }
-        if down_timer.poll_secs(t) {
-            down_seq += 1;
-            down_counts.sent += 1;
-            // y (4.35) is computed at the virtual-point rate; the sender
-            // ships the newest one.
-            let y = feedback;
-            if in_cut(t) {
-                cut_dropped += 1;
-            } else {
-                down.send(&deck, t, DownPacket { seq: down_seq, y });
-            }
-        }
+        // ---- slave: the flight role, 50 Hz ----
         if due.is_due(bs_id) {
-            let landed = landing_z.is_some_and(|z| z >= cfg.quadrotor.ground_z)
-                && rig
-                    .estimator
-                    .estimate(t)
-                    .is_some_and(|s| s.position.z > cfg.quadrotor.ground_z - 0.03);
-            if landed {
-                rig.idle(t);
-            } else {
-                rig.control(t, cfg.loops.backstepping, &desired);
-            }
+            rig.control(now, flight_dt, desired.take());
         }
         // ---- record ----
         let s = *rig.quad.state();
+        let vp_out = &ve_state;
         if i % record_every == 0 {
-            let ybar = master.set_position();
+            let ybar = master.law().set_position();
             let q = phantom.q();
             trace.push(&[
                 t,
@@ -528,7 +476,7 @@ pub(super) fn run(
                 ybar.x,
                 ybar.y,
                 ybar.z,
-                master.energy(),
+                master.law().energy(),
                 port_energy,
                 port_margin,
                 storage_margin,
@@ -536,7 +484,7 @@ pub(super) fn run(
                 clearance(&s.position),
                 (s.position - vp_out.p).norm(),
                 -s.position.z,
-                link_state_code(slave_state),
+                link_state_code(ve_state.link_state),
                 phantom.qd().norm(),
                 accel,
             ]);
@@ -566,25 +514,35 @@ pub(super) fn run(
         LinkSummary::of(up.channel()),
         LinkSummary::of(down.channel()),
     ]);
+    let law = master.law();
+    let (mc, vc) = (master.counts(), ve.counts());
     let tally = Tally {
         balance,
         min_vp_clearance,
         min_uav_clearance,
-        pspm_modulated: master.pspm().stats().modulated,
-        pspm_accepted: master.pspm().stats().accepted,
-        pspm_deficit: Some(master.pspm().stats().deficit),
-        master_energy_final: master.energy(),
-        master_saturations: master.stats().saturations,
+        pspm_modulated: law.pspm().stats().modulated,
+        pspm_accepted: law.pspm().stats().accepted,
+        pspm_deficit: Some(law.pspm().stats().deficit),
+        master_energy_final: law.energy(),
+        master_saturations: law.stats().saturations,
         link_cut_dropped: cut_dropped,
-        slave_watchdog_trips: slave_watchdog.trips(),
-        mocap_rejected: rig.estimator.rejected(),
+        slave_watchdog_trips: ve.watchdog().trips(),
+        mocap_rejected: rig.flight.estimator_rejected(),
         master_to_slave: PacketCounts {
+            sent: up_sent,
             lost: up_link.lost,
-            ..up_counts
+            received: vc.received,
+            accepted: vc.accepted,
+            rejected: vc.rejected,
+            modulated: 0,
         },
         slave_to_master: PacketCounts {
+            sent: down_sent,
             lost: down_link.lost,
-            ..down_counts
+            received: mc.received,
+            accepted: mc.accepted,
+            rejected: mc.rejected,
+            modulated: mc.modulated,
         },
     };
     let mut outcome = report(v.name, v.description, seed, &cfg, trace, &tally);
