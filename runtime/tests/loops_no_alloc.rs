@@ -94,12 +94,12 @@ fn every_loop_body_runs_without_allocating() {
         250 - teleop_runtime::loops::plant::MAX_CATCH_UP
     );
     // The counted cycles did real work.
-    assert!(master.counts().accepted > 10, "{:?}", master.counts());
-    assert!(vp.counts().accepted > 10, "{:?}", vp.counts());
+    assert!(master.counts().core.accepted > 10, "{:?}", master.counts());
+    assert!(vp.counts().core.accepted > 10, "{:?}", vp.counts());
     // ... sessions and echoes included: both sides measured round trips.
     assert!(master.link().round_trip.count() > 10, "{:?}", master.link());
     assert!(vp.link().round_trip.count() > 10, "{:?}", vp.link());
-    assert!(flight.counts().frames > 100, "{:?}", flight.counts());
+    assert!(flight.counts().core.frames > 100, "{:?}", flight.counts());
     let all = in_plant + in_master + in_vp + in_flight;
     // iceoryx2's per-sample Arc is real (about one per publication: the
     // plant publishes 2-3 samples per cycle) and the pool served all of it.

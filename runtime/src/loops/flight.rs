@@ -67,24 +67,11 @@ pub fn mocap_end_code(end: MocapEnd) -> u32 {
     }
 }
 
-/// What the flight loop counted.
+/// What the flight loop counted: its core's counts and the writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct FlightCounts {
-    /// Motion-capture frames given to the estimator.
-    pub frames: u64,
-    /// Frames the driver refused (malformed, out of order, ...).
-    pub bad_frames: u64,
-    /// Ticks with no estimate yet (hover thrust held).
-    pub blind_ticks: u64,
-    /// Ticks whose desired trajectory was missing, stale or non-finite
-    /// (the UAV held its position).
-    pub bad_desired: u64,
-    /// Ticks without a command: the motion capture was lost, the
-    /// vehicle's own failsafe flew
-    /// ([`FRAME_TIMEOUT`](teleop_roles::uav::flight::FRAME_TIMEOUT)).
-    pub lost_ticks: u64,
-    /// Commands that carried a saturation flag.
-    pub saturated: u64,
+    /// The core's counts (frames, refusals, blind and lost ticks).
+    pub core: teleop_roles::uav::flight::FlightCounts,
     /// Commands the vehicle's driver refused.
     pub write_errors: u64,
 }
@@ -230,14 +217,8 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
 
     /// The counts so far.
     pub fn counts(&self) -> FlightCounts {
-        let c = self.core.counts();
         FlightCounts {
-            frames: c.frames,
-            bad_frames: c.bad_frames,
-            blind_ticks: c.blind_ticks,
-            bad_desired: c.bad_desired,
-            lost_ticks: c.lost_ticks,
-            saturated: c.saturated,
+            core: self.core.counts(),
             write_errors: self.write_errors,
         }
     }

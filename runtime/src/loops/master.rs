@@ -80,27 +80,17 @@ pub fn up_sample(p: &QPacket) -> UpSample {
     }
 }
 
-/// What the master counted.
+/// What the master counted: its core's counts (the feedback packets the
+/// link delivered and the decoder passed; the frames the decoder refused
+/// are in [`ReceiverCounts`]), the writes and the sends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct MasterCounts {
-    /// Device readings refused (error or non-finite): zero force that tick.
-    pub bad_readings: u64,
+    /// The core's counts (readings, receptions, releases).
+    pub core: teleop_roles::uav::master::MasterCounts,
     /// Force writes the device refused.
     pub write_errors: u64,
-    /// Feedback packets delivered by the link and decoded (the frames
-    /// the decoder refused are in [`ReceiverCounts`]).
-    pub received: u64,
-    /// Accepted by PSPM's sequence gate.
-    pub accepted: u64,
-    /// Of those, modulated by PSPM.
-    pub modulated: u64,
-    /// Refused by PSPM's gate (stale, duplicate).
-    pub rejected: u64,
     /// `q(k)` packets sent.
     pub sent: u64,
-    /// Readings saying the device's amplifier had let go of the last
-    /// force (booked as zero force from where it did).
-    pub releases: u64,
 }
 
 /// The publishers of the master loop.
@@ -243,16 +233,10 @@ impl<D: HapticDevice> MasterLoop<D> {
 
     /// The counts so far.
     pub fn counts(&self) -> MasterCounts {
-        let c = self.core.counts();
         MasterCounts {
-            bad_readings: c.bad_readings,
+            core: self.core.counts(),
             write_errors: self.write_errors,
-            received: c.received,
-            accepted: c.accepted,
-            modulated: c.modulated,
-            rejected: c.rejected,
             sent: self.sent,
-            releases: c.releases,
         }
     }
 

@@ -73,17 +73,12 @@ pub fn vp_state(s: &VeState) -> VpState {
     }
 }
 
-/// What the virtual-environment loop counted.
+/// What the virtual-environment loop counted: its core's counts and the
+/// feedback packets sent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct VpCounts {
-    /// `q(k)` packets delivered by the link.
-    pub received: u64,
-    /// Accepted (newer than the last, finite).
-    pub accepted: u64,
-    /// Refused (stale, duplicate, non-finite).
-    pub rejected: u64,
-    /// Ticks without a valid, fresh UAV estimate (virtual point stopped).
-    pub bad_inputs: u64,
+    /// The core's counts (receptions, refusals, bad estimates).
+    pub core: teleop_roles::uav::virtual_environment::VeCounts,
     /// Feedback packets sent.
     pub sent: u64,
 }
@@ -204,12 +199,8 @@ impl VpLoop {
 
     /// The counts so far.
     pub fn counts(&self) -> VpCounts {
-        let c = self.core.counts();
         VpCounts {
-            received: c.received,
-            accepted: c.accepted,
-            rejected: c.rejected,
-            bad_inputs: c.bad_inputs,
+            core: self.core.counts(),
             sent: self.sent,
         }
     }

@@ -39,25 +39,25 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
         tally.master_to_slave = PacketCounts {
             sent: m.counts.sent,
             lost: lost("master_to_slave"),
-            received: v.counts.received,
-            accepted: v.counts.accepted,
-            rejected: v.counts.rejected,
+            received: v.counts.core.received,
+            accepted: v.counts.core.accepted,
+            rejected: v.counts.core.rejected,
             modulated: 0,
         };
         tally.slave_to_master = PacketCounts {
             sent: v.counts.sent,
             lost: lost("slave_to_master"),
-            received: m.counts.received,
-            accepted: m.counts.accepted,
-            rejected: m.counts.rejected,
-            modulated: m.counts.modulated,
+            received: m.counts.core.received,
+            accepted: m.counts.core.accepted,
+            rejected: m.counts.core.rejected,
+            modulated: m.counts.core.modulated,
         };
     }
     if let Some(v) = &r.vp {
         tally.slave_watchdog_trips = v.trips;
     }
     if let Some(f) = &r.flight {
-        tally.mocap_rejected = f.estimator_rejected + f.counts.bad_frames;
+        tally.mocap_rejected = f.estimator_rejected + f.counts.core.bad_frames;
     }
     let mut scenario = cfg.scenario.clone();
     scenario.run.duration = r.duration;
@@ -93,22 +93,22 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
         s.figure("plant_failsafe_landings", p.failsafe_landings as f64);
     }
     if let Some(m) = &r.master {
-        s.figure("master_bad_readings", m.counts.bad_readings as f64);
-        s.figure("master_device_releases", m.counts.releases as f64);
+        s.figure("master_bad_readings", m.counts.core.bad_readings as f64);
+        s.figure("master_device_releases", m.counts.core.releases as f64);
         link_figures(s, "slave_to_master", &m.link);
         link_report::session_figures(s, "master", &m.sessions);
         link_report::round_trip_figures(s, "master", &m.link.round_trip);
     }
     if let Some(v) = &r.vp {
-        s.figure("vp_bad_inputs", v.counts.bad_inputs as f64);
+        s.figure("vp_bad_inputs", v.counts.core.bad_inputs as f64);
         link_figures(s, "master_to_slave", &v.link);
         link_report::session_figures(s, "slave", &v.sessions);
         link_report::round_trip_figures(s, "slave", &v.link.round_trip);
     }
     if let Some(f) = &r.flight {
-        s.figure("flight_blind_ticks", f.counts.blind_ticks as f64);
-        s.figure("flight_bad_desired", f.counts.bad_desired as f64);
-        s.figure("flight_lost_ticks", f.counts.lost_ticks as f64);
+        s.figure("flight_blind_ticks", f.counts.core.blind_ticks as f64);
+        s.figure("flight_bad_desired", f.counts.core.bad_desired as f64);
+        s.figure("flight_lost_ticks", f.counts.core.lost_ticks as f64);
     }
     for l in &r.loops {
         let st = &l.report.stats;
@@ -376,9 +376,9 @@ fn loops_json(r: &RunResult) -> String {
         counts.insert(
             "master".into(),
             serde_json::json!({
-                "bad_readings": c.bad_readings, "write_errors": c.write_errors,
-                "received": c.received, "accepted": c.accepted, "modulated": c.modulated,
-                "rejected": c.rejected, "sent": c.sent, "releases": c.releases,
+                "bad_readings": c.core.bad_readings, "write_errors": c.write_errors,
+                "received": c.core.received, "accepted": c.core.accepted, "modulated": c.core.modulated,
+                "rejected": c.core.rejected, "sent": c.sent, "releases": c.core.releases,
                 "frames": receiver(&m.link),
                 "energy_J": m.energy, "watchdog_trips": m.trips,
                 "sessions": link_report::sessions_json(
@@ -392,8 +392,8 @@ fn loops_json(r: &RunResult) -> String {
         counts.insert(
             "virtual_point".into(),
             serde_json::json!({
-                "received": c.received, "accepted": c.accepted, "rejected": c.rejected,
-                "bad_inputs": c.bad_inputs, "sent": c.sent, "watchdog_trips": v.trips,
+                "received": c.core.received, "accepted": c.core.accepted, "rejected": c.core.rejected,
+                "bad_inputs": c.core.bad_inputs, "sent": c.sent, "watchdog_trips": v.trips,
                 "start_held": v.start_held,
                 "frames": receiver(&v.link),
                 "sessions": link_report::sessions_json(v.session, c.sent, &v.sessions, None),
@@ -405,9 +405,9 @@ fn loops_json(r: &RunResult) -> String {
         counts.insert(
             "flight".into(),
             serde_json::json!({
-                "frames": c.frames, "bad_frames": c.bad_frames, "blind_ticks": c.blind_ticks,
-                "bad_desired": c.bad_desired, "lost_ticks": c.lost_ticks,
-                "saturated": c.saturated,
+                "frames": c.core.frames, "bad_frames": c.core.bad_frames, "blind_ticks": c.core.blind_ticks,
+                "bad_desired": c.core.bad_desired, "lost_ticks": c.core.lost_ticks,
+                "saturated": c.core.saturated,
                 "write_errors": c.write_errors, "estimator_rejected": f.estimator_rejected,
             }),
         );

@@ -5,6 +5,7 @@ pub mod balance;
 pub mod reengage;
 pub mod rig;
 pub mod teleop;
+pub mod wire;
 
 use super::ScenarioInfo;
 

@@ -18,13 +18,14 @@ use teleop_control::master::{HapticParams, predicted_contact_force, predicted_fr
 use teleop_control::virtual_point::VirtualPointParams;
 use teleop_control::watchdog::{LinkState, WatchdogParams};
 use teleop_roles::Nanos;
-use teleop_roles::uav::master::{Feedback, HapticSample, MAX_FEEDBACK};
-use teleop_roles::uav::virtual_environment::{MAX_UP, UpPacket};
+use teleop_roles::uav::master::{Feedback, HapticSample};
+use teleop_roles::uav::virtual_environment::UpPacket;
 use teleop_roles::uav::{Master, MasterInputs, VeInputs, VeSettings, VirtualEnvironment};
 
 use super::balance::{Balance, BooksSample};
 use super::reengage::{Presses, Reengage};
 use super::rig::{FlightConfig, FlightRig};
+use super::wire::Wire;
 use crate::channel::{Channel, ChannelParams, Direction};
 use crate::figure::{Panel, Shape};
 use crate::operator::{HandModel, OperatorSpec, RandomOperator};
@@ -314,8 +315,8 @@ pub(super) fn run(
         .map_err(|e| invalid(m2s.key(), e))?;
     let down: Channel<Feedback> = Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
         .map_err(|e| invalid(s2m.key(), e))?;
-    let mut up = TapedChannel::new(up, Way::Up);
-    let mut down = TapedChannel::new(down, Way::Down);
+    let mut up = Wire::new(TapedChannel::new(up, Way::Up));
+    let mut down = Wire::new(TapedChannel::new(down, Way::Down));
     let mut ve = VirtualEnvironment::new(&cfg.ve_settings(), Nanos::ZERO)
         .map_err(|e| invalid("virtual_point", e))?;
     let mut rig = FlightRig::new(&cfg.flight(), start, seed)?;
@@ -323,9 +324,6 @@ pub(super) fn run(
 
     let master_dt = Nanos::from_secs(dt);
     let flight_dt = Nanos::from_secs(cfg.loops.backstepping);
-    let mut up_seq = 0u64;
-    let mut down_seq = 0u64;
-    let (mut up_sent, mut down_sent) = (0u64, 0u64);
     let mut cut_dropped = 0u64;
     let mut ve_state = ve.state();
     // The virtual environment's newest state, not yet read by the flight
@@ -368,12 +366,7 @@ pub(super) fn run(
                 }),
                 ..Default::default()
             };
-            while inputs.feedback.len() < MAX_FEEDBACK {
-                let Some(p) = down.deliver(&mut deck, t)? else {
-                    break;
-                };
-                inputs.feedback.push(p);
-            }
+            down.deliver(&mut deck, t, &mut inputs.feedback)?;
             let out = master.tick(now, &inputs);
             tau = out.tau;
             // (4.39) and Th. 4.2 i) at the tick, where PSPM's books end at
@@ -388,22 +381,16 @@ pub(super) fn run(
             storage_margin = balance.sample(&books);
             port_margin = port_energy + v0 + e0 - books.energy - books.pending;
             human = deck.human(|| operator.force(t, &phantom.q(), &qd))?;
-            for _ in 0..out.sends {
-                up_seq += 1;
-                up_sent += 1;
-                let pkt = UpPacket {
+            let s = out.send;
+            up.offer(&deck, t, out.sends, in_cut(t), &mut cut_dropped, |seq| {
+                UpPacket {
                     session: SESSION,
-                    seq: up_seq,
-                    origin_t: out.send.origin_t,
-                    sample: out.send.q,
-                    reengage: out.send.reengage,
-                };
-                if in_cut(t) {
-                    cut_dropped += 1;
-                } else {
-                    up.send(&deck, t, pkt);
+                    seq,
+                    origin_t: s.origin_t,
+                    sample: s.q,
+                    reengage: s.reengage,
                 }
-            }
+            });
         }
         // ---- slave: Vicon and the virtual environment role, 100 Hz ----
         if due.is_due(vp_id) {
@@ -413,29 +400,18 @@ pub(super) fn run(
                 estimate: rig.take_estimate(),
                 ..Default::default()
             };
-            while inputs.packets.len() < MAX_UP {
-                let Some(p) = up.deliver(&mut deck, t)? else {
-                    break;
-                };
-                inputs.packets.push(p);
-            }
+            up.deliver(&mut deck, t, &mut inputs.packets)?;
             let out = ve.tick(now, &inputs);
             ve_state = out.state;
             desired = Some(ve_state.desired_at(now));
-            for _ in 0..out.sends {
-                down_seq += 1;
-                down_sent += 1;
-                let pkt = Feedback {
+            let y = ve_state.feedback;
+            down.offer(&deck, t, out.sends, in_cut(t), &mut cut_dropped, |seq| {
+                Feedback {
                     session: SESSION,
-                    seq: down_seq,
-                    sample: ve_state.feedback,
-                };
-                if in_cut(t) {
-                    cut_dropped += 1;
-                } else {
-                    down.send(&deck, t, pkt);
+                    seq,
+                    sample: y,
                 }
-            }
+            });
         }
         // ---- slave: the flight role, 50 Hz ----
         if due.is_due(bs_id) {
@@ -511,8 +487,8 @@ pub(super) fn run(
     }
     progress(1.0);
     let [up_link, down_link] = deck.links([
-        LinkSummary::of(up.channel()),
-        LinkSummary::of(down.channel()),
+        LinkSummary::of(up.channel().channel()),
+        LinkSummary::of(down.channel().channel()),
     ]);
     let law = master.law();
     let (mc, vc) = (master.counts(), ve.counts());
@@ -529,7 +505,7 @@ pub(super) fn run(
         slave_watchdog_trips: ve.watchdog().trips(),
         mocap_rejected: rig.flight.estimator_rejected(),
         master_to_slave: PacketCounts {
-            sent: up_sent,
+            sent: up.sent(),
             lost: up_link.lost,
             received: vc.received,
             accepted: vc.accepted,
@@ -537,7 +513,7 @@ pub(super) fn run(
             modulated: 0,
         },
         slave_to_master: PacketCounts {
-            sent: down_sent,
+            sent: down.sent(),
             lost: down_link.lost,
             received: mc.received,
             accepted: mc.accepted,
