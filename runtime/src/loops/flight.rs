@@ -1,8 +1,7 @@
 //! The slave's flight stack (50 Hz, §5.2): every new motion-capture frame
 //! into the latency-compensating estimator, the newest desired trajectory
 //! from the virtual-environment loop, the backstepping law (4.15), and the
-//! command out through the UAV driver. The same steps as the simulator's
-//! `FlightRig::control`.
+//! command out through the UAV driver.
 //!
 //! The tick's logic is [`Flight`] (`teleop_roles`, run by the simulator
 //! too); this loop does the I/O around it, converting the frames and

@@ -1,8 +1,8 @@
 //! The master side's haptic servo (1 kHz, §5.2): device reading, feedback
 //! receptions through PSPM, the law (4.36)-(4.38), force out, `q(k)`
-//! packets to the slave. The same order as the simulator's master tick:
-//! receptions first, then the law, so the force held over the coming
-//! period uses the set-position PSPM has just paid for.
+//! packets to the slave: receptions first, then the law, so the force
+//! held over the coming period uses the set-position PSPM has just paid
+//! for.
 //!
 //! The tick's logic is [`Master`] (`teleop_roles`, run by the simulator
 //! too); this loop does the I/O around it, converting the device reading

@@ -1,8 +1,7 @@
 //! The slave's virtual environment (100 Hz, §5.2): `q(k)` receptions
 //! through the sequence gate, the link watchdog (hold, land, deliberate
 //! re-engage), the virtual point (4.25)-(4.28), the feedback `y` (4.35)
-//! to the master, and the desired trajectory for the flight loop. The
-//! same logic as the simulator's slave tick.
+//! to the master, and the desired trajectory for the flight loop.
 //!
 //! The tick's logic is [`VirtualEnvironment`] (`teleop_roles`, run by the
 //! simulator too); this loop does the I/O around it, converting the
