@@ -25,6 +25,20 @@ use super::{arr, v3};
 
 const _: () = assert!(FLIGHT_MAX_FRAMES == MAX_FRAMES);
 
+/// A motion-capture frame of the vehicle (capture time `t` in seconds of
+/// the loop's clock) as the core reads it.
+pub fn mocap_frame(
+    t: f64,
+    position: nalgebra::Vector3<f64>,
+    attitude: nalgebra::Rotation3<f64>,
+) -> MocapFrame {
+    MocapFrame {
+        t: Nanos::from_secs(t),
+        position,
+        attitude,
+    }
+}
+
 /// A `vp/state` sample as the core reads it.
 pub fn desired(v: &VpState) -> Desired {
     Desired {
@@ -183,11 +197,7 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             match self.mocap.read(t, dt) {
                 Ok(Some(info)) => {
                     if let Some(b) = self.mocap.body(self.body) {
-                        frames.push(MocapFrame {
-                            t: Nanos::from_secs(info.t),
-                            position: b.position,
-                            attitude: b.attitude,
-                        });
+                        frames.push(mocap_frame(info.t, b.position, b.attitude));
                         inputs.frame_t[n] = info.t;
                         inputs.frame_position[n] = arr(&b.position);
                         inputs.frame_attitude[n].copy_from_slice(b.attitude.matrix().as_slice());

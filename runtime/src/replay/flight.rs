@@ -3,14 +3,14 @@
 
 use nalgebra::{Matrix3, Rotation3};
 use teleop_roles::Nanos;
-use teleop_roles::uav::flight::{MocapEnd, MocapFrame};
+use teleop_roles::uav::flight::MocapEnd;
 use teleop_roles::uav::{Flight, FlightInputs};
 use teleop_topics::{FLIGHT_MAX_FRAMES, Header, UavEstimateSample, VpState, mocap_end, streams};
 
 use super::json_tokens::Fields;
 use super::rt::{Replayed, as_recorded};
 use crate::config::RunConfig;
-use crate::loops::flight::{desired, uav_estimate_sample};
+use crate::loops::flight::{desired, mocap_frame, uav_estimate_sample};
 use crate::loops::v3;
 use crate::record::json::JsonMessage;
 
@@ -41,11 +41,11 @@ impl Replayed for FlightReplay {
         };
         for i in 0..n {
             let m: [f64; 9] = f.f64s("frame_attitude", 9 * i)?;
-            inputs.frames.push(MocapFrame {
-                t: Nanos::from_secs(f.f64_at("frame_t", i)?),
-                position: v3(&f.f64s("frame_position", 3 * i)?),
-                attitude: Rotation3::from_matrix_unchecked(Matrix3::from_column_slice(&m)),
-            });
+            inputs.frames.push(mocap_frame(
+                f.f64_at("frame_t", i)?,
+                v3(&f.f64s("frame_position", 3 * i)?),
+                Rotation3::from_matrix_unchecked(Matrix3::from_column_slice(&m)),
+            ));
         }
         inputs.end = match f.u32("mocap_end")? {
             mocap_end::NONE => MocapEnd::Drained,
