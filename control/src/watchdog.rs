@@ -36,13 +36,15 @@ impl WatchdogParams {
 }
 
 /// The link state as the watchdog sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LinkState {
     /// Packets arrive; the side follows the peer.
     Engaged,
     /// Silent for `T_hold`: slave — the virtual point stops (`q(k) → 0`),
     /// the UAV holds position, the WMR stops; master — the set-position
-    /// holds (PSPM keeps it passive) and the operator is told.
+    /// holds (PSPM keeps it passive) and the operator is told. The default:
+    /// the safe state.
+    #[default]
     Holding,
     /// Silent for `T_land` (UAV only): land.
     Landing,

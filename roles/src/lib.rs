@@ -21,9 +21,11 @@
 //! | --- | --- |
 //! | [`time`] | [`Nanos`], the one time type (integer nanoseconds) |
 //! | [`received`] | [`Received`], the packets of one tick |
+//! | [`peer`] | [`PeerLink`](peer::PeerLink): the peer's sessions and the link watchdog |
 //! | [`send_timer`] | [`SendTimer`], when a sender offers its next packet |
 //! | [`wmr`] | the WMR master and slave of ch. 3 |
 
+pub mod peer;
 pub mod received;
 pub mod send_timer;
 pub mod time;

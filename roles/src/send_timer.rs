@@ -73,6 +73,19 @@ impl SendTimer {
         true
     }
 
+    /// How many grid points have come due by `now`, at most `cap`, and
+    /// advance past `now`: a loop slower than its link's send period (a
+    /// late tick of the runtime) sends that many packets at its tick, each
+    /// with its own number and its own fate in the network, as the
+    /// simulator's finer step would have. 0 if none is due.
+    pub fn due(&mut self, now: crate::Nanos, cap: u64) -> u64 {
+        let next = self.next_ns;
+        if now.0 < next || !self.poll(now.0) {
+            return 0;
+        }
+        ((now.0 - next) / self.period_ns + 1).min(cap)
+    }
+
     /// [`SendTimer::poll`] with the time in seconds (rounded to the nearest
     /// ns). A non-finite or negative `t` is never due (returns `false`).
     pub fn poll_secs(&mut self, t: f64) -> bool {
@@ -92,6 +105,17 @@ impl SendTimer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Nanos;
+
+    #[test]
+    fn a_late_tick_sends_what_came_due_up_to_the_cap() {
+        let mut timer = SendTimer::new(5).unwrap();
+        assert_eq!(timer.due(Nanos(0), 4), 1);
+        assert_eq!(timer.due(Nanos(3), 4), 0);
+        assert_eq!(timer.due(Nanos(16), 4), 3, "grid points 5, 10, 15");
+        assert_eq!(timer.due(Nanos(100), 4), 4, "capped");
+        assert_eq!(timer.next_due_ns(), 105);
+    }
 
     #[test]
     fn sends_once_per_period_from_a_faster_loop() {

@@ -21,9 +21,11 @@ impl Nanos {
         Nanos((t * NANOS_PER_SEC as f64).round().max(0.0) as u64)
     }
 
-    /// In seconds (for the laws, which are written in SI units).
+    /// In seconds (for the laws, which are written in SI units); correctly
+    /// rounded, so a period of `1_000_000` ns is exactly the `0.001` a
+    /// config file says.
     pub fn secs(self) -> f64 {
-        self.0 as f64 * 1e-9
+        self.0 as f64 / NANOS_PER_SEC as f64
     }
 
     /// `self − earlier`, or 0 if `earlier` is later.
@@ -53,7 +55,14 @@ mod tests {
 
     #[test]
     fn seconds_round_trip_on_the_nanosecond_grid() {
-        for ns in [0u64, 1, 999, 1_000_000, 2_500_000_000, 86_400 * NANOS_PER_SEC] {
+        for ns in [
+            0u64,
+            1,
+            999,
+            1_000_000,
+            2_500_000_000,
+            86_400 * NANOS_PER_SEC,
+        ] {
             assert_eq!(Nanos::from_secs(Nanos(ns).secs()), Nanos(ns));
         }
         assert_eq!(Nanos::from_secs(-1.0), Nanos::ZERO);

@@ -73,6 +73,12 @@ impl<const N: usize> FirstOrderPspm<N> {
         self.core.spring_energy(x)
     }
 
+    /// The peer restarted: see [`PspmCore::new_session`] (the gate forgets,
+    /// `E(k)` and `ȳ(k)` carry over).
+    pub fn new_session(&mut self) {
+        self.core.new_session();
+    }
+
     /// Energy waiting to be shuffled to the peer.
     pub fn take_outgoing_energy(&mut self) -> f64 {
         self.core.take_outgoing_energy()

@@ -311,6 +311,16 @@ impl WmrMaster {
         }
     }
 
+    /// The slave restarted (a packet of a new session): the sequence gates
+    /// forget its numbers; `E(k)`, `ȳ(k)` carry over (see
+    /// [`PspmCore::new_session`](crate::pspm::PspmCore::new_session)).
+    pub fn new_session(&mut self) {
+        self.gate = SequenceGate::new();
+        for p in &mut self.pspm {
+            p.new_session();
+        }
+    }
+
     /// The set-positions in force \[m\] (raw received values when `use_pspm`
     /// is false).
     pub fn set_position(&self) -> Vector2<f64> {

@@ -17,8 +17,8 @@
 use super::mode::WmrMode;
 use crate::pspm::{Rejection, SequenceGate, Stale};
 
-/// Packet flags: bit 0 is [`FAULT`](Self::FAULT), bits 8-15 the sender's
-/// [`WmrMode::code`].
+/// Packet flags: bit 0 is [`FAULT`](Self::FAULT), bit 1
+/// [`REENGAGE`](Self::REENGAGE), bits 8-15 the sender's [`WmrMode::code`].
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
 )]
@@ -29,6 +29,10 @@ impl PacketFlags {
     /// The sender's own inputs were not finite when it built the packet
     /// (it is in its safe state); the signal is meaningless.
     pub const FAULT: u32 = 1;
+    /// The operator asks to re-engage after a link loss (master → slave):
+    /// the slave leaves its stop only on a packet carrying it (the link
+    /// watchdog's deliberate re-engage, `teleop_control::watchdog`).
+    pub const REENGAGE: u32 = 2;
     const MODE_SHIFT: u32 = 8;
     const MODE_MASK: u32 = 0xff << Self::MODE_SHIFT;
 
@@ -47,11 +51,25 @@ impl PacketFlags {
     pub const fn fault(self) -> bool {
         self.0 & Self::FAULT != 0
     }
+
+    /// These flags with [`REENGAGE`](Self::REENGAGE) set to `on`.
+    pub const fn with_reengage(self, on: bool) -> Self {
+        if on {
+            Self(self.0 | Self::REENGAGE)
+        } else {
+            Self(self.0 & !Self::REENGAGE)
+        }
+    }
+
+    /// The operator asked to re-engage.
+    pub const fn reengage(self) -> bool {
+        self.0 & Self::REENGAGE != 0
+    }
 }
 
 /// Master → slave: the set-position samples `q(k)` of (3.7), (3.9),
 /// (3.25), (3.31), (3.33), (3.44).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct MasterToSlave {
     /// Sequence number, +1 per packet.
@@ -69,7 +87,7 @@ pub struct MasterToSlave {
 /// `signal[0]`: `p_ν/η₁` (dynamic modes, `p_ν = ν + δ_ν/b_ν`) or `ν/η₁`
 /// (kinematic). `signal[1]`: `φ/η₂` (heading modes), `p_ω/η₂` (mode 2,
 /// `p_ω = ω + δ_ω/b_ω`) or `ω/η₂` (mode 4).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct SlaveToMaster {
     /// Sequence number, +1 per packet.
@@ -195,6 +213,12 @@ mod tests {
             }
         }
         assert_eq!(PacketFlags(0).mode(), None);
+        let r = PacketFlags::new(WmrMode::KinematicRate, true).with_reengage(true);
+        assert_eq!(
+            (r.mode(), r.fault(), r.reengage()),
+            (Some(WmrMode::KinematicRate), true, true)
+        );
+        assert!(!r.with_reengage(false).reengage());
     }
 
     #[test]

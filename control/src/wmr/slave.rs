@@ -145,6 +145,8 @@ pub struct WmrSlave {
     last_valid: bool,
     next_seq: u64,
     peer_fault: bool,
+    /// Held by the caller (link watchdog, silent sensors): the stop command.
+    held: bool,
     /// Heading storage just after the last accepted reception (mode 3).
     storage_after_reception: f64,
     stats: WmrSlaveStats,
@@ -203,9 +205,30 @@ impl WmrSlave {
             last_valid: true,
             next_seq: 1,
             peer_fault: false,
+            held: false,
             storage_after_reception: 0.0,
             stats: WmrSlaveStats::default(),
         })
+    }
+
+    /// Hold the robot (`true`) or release it: while held every
+    /// [`step`](Self::step) gives the stop command (brake or zero velocity),
+    /// as for a peer fault, and the PSPM books the brake's work. The link
+    /// watchdog's hold (a silent master, a restarted one awaiting the
+    /// operator's re-engage) and silent sensors hold the robot.
+    pub fn hold(&mut self, on: bool) {
+        self.held = on;
+    }
+
+    /// The master restarted (a packet of a new session): the sequence gates
+    /// forget its numbers; `E(k)`, `q̄(k)` carry over.
+    pub fn new_session(&mut self) {
+        self.gate = SequenceGate::new();
+        match &mut self.heading {
+            HeadingPspm::Dynamic(p) => p.new_session(),
+            HeadingPspm::Kinematic(p) => p.new_session(),
+            HeadingPspm::None => {}
+        }
     }
 
     /// The set-points in force (see [`SlaveOutput::set_position`]).
@@ -308,7 +331,7 @@ impl WmrSlave {
         self.last_state = *state;
         self.last_delta = *delta;
         self.last_valid = true;
-        let stopped = self.peer_fault;
+        let stopped = self.peer_fault || self.held;
         let command = if stopped {
             self.stats.stops += 1;
             self.stop_command(state)

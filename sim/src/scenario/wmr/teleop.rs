@@ -35,10 +35,16 @@
 use nalgebra::Vector2;
 use serde::Deserialize;
 use teleop_control::ParamError;
+use teleop_control::watchdog::WatchdogParams;
 use teleop_control::wmr::{
-    MasterToSlave, ObstacleForce, ObstacleForceParams, SlaveToMaster, WmrCommand, WmrMaster,
-    WmrMasterParams, WmrMode, WmrScaling, WmrSlave, WmrSlaveParams, predicted_cruising_force,
+    MasterToSlave, ObstacleForceParams, SlaveToMaster, WmrCommand, WmrMaster, WmrMasterParams,
+    WmrMode, WmrScaling, WmrSlave, WmrSlaveParams, predicted_cruising_force,
     predicted_hard_contact_force,
+};
+use teleop_roles::Nanos;
+use teleop_roles::wmr::{
+    Incoming, Packets, StickReading, WmrLinkParams, WmrMasterCore, WmrMasterInputs, WmrSlaveCore,
+    WmrSlaveInputs,
 };
 
 use super::driver::{Driver, DriverParams};
@@ -287,8 +293,19 @@ struct Config {
     obstacle_force: ObstacleForceParams,
     #[serde(default)]
     wall_contact: WallContactParams,
+    /// The link watchdog of both sides (`T_hold`: the slave stops the
+    /// robot after this much silence from the master).
+    #[serde(default)]
+    watchdog: WatchdogParams,
     checks: Checks,
 }
+
+/// The session of each side in the simulator: one process run each.
+const SIM_SESSION: u64 = 1;
+
+/// The sonars count as silent after this many of their periods without a
+/// sample (then the dynamic WMR stops, [`WmrSlaveCore`]).
+const SONAR_SILENT_PERIODS: f64 = 5.0;
 
 /// The operator of a run.
 enum Hand {
@@ -377,7 +394,20 @@ pub(super) fn run(
     sc.validate().map_err(|e| invalid("scaling", e))?;
     let mut stick = Joystick::new(cfg.joystick).map_err(|e| invalid("joystick", e))?;
     let q0 = stick.q();
-    let mut master = WmrMaster::new(mode, cfg.master, &sc, q0).map_err(|e| invalid("master", e))?;
+    let link = |c: &ChannelParams| WmrLinkParams {
+        send_period: Nanos::from_secs(c.send_period),
+        watchdog: cfg.watchdog,
+        held_at_start: false,
+    };
+    let mut master = WmrMasterCore::new(
+        mode,
+        cfg.master,
+        &sc,
+        q0,
+        link(&cfg.link.master_to_slave),
+        Nanos::ZERO,
+    )
+    .map_err(|e| invalid("master", e))?;
     let start = WmrState {
         x: cfg.start.x,
         y: cfg.start.y,
@@ -386,12 +416,20 @@ pub(super) fn run(
         omega: 0.0,
     };
     let mut robot = Robot::new(mode, cfg.wmr_dynamic, cfg.wmr_kinematic, start)?;
-    let mut slave = WmrSlave::new(mode, cfg.slave, &sc, &robot.measurement())
-        .map_err(|e| invalid("slave", e))?;
+    let mut slave = WmrSlaveCore::new(
+        mode,
+        cfg.slave,
+        &sc,
+        &robot.measurement(),
+        cfg.obstacle_force,
+        link(&cfg.link.slave_to_master),
+        Nanos::from_secs(SONAR_SILENT_PERIODS / cfg.sonar.rate),
+        Nanos::ZERO,
+    )
+    .map_err(|e| invalid("slave", e))?;
     let world = World::new(cfg.world.clone()).map_err(|e| invalid("world", e))?;
     let mut sonar =
         Rangefinders::new(cfg.sonar, Rng::fork(seed, "sonar")).map_err(|e| invalid("sonar", e))?;
-    let field = ObstacleForce::new(cfg.obstacle_force).map_err(|e| invalid("obstacle_force", e))?;
     let contact = WallContact::new(cfg.wall_contact).map_err(|e| ScenarioError::Invalid {
         path: e.field.into(),
         reason: e.reason,
@@ -403,8 +441,6 @@ pub(super) fn run(
     let down: Channel<SlaveToMaster> =
         Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
             .map_err(|e| invalid(s2m.key(), e))?;
-    let mut up_timer = up.send_timer();
-    let mut down_timer = down.send_timer();
     let mut up = TapedChannel::new(up, Way::Up);
     let mut down = TapedChannel::new(down, Way::Down);
 
@@ -421,13 +457,12 @@ pub(super) fn run(
     let slave_storage = |slave: &WmrSlave, robot: &Robot| {
         slave.heading_storage(robot.state().phi) + robot.rotational_energy()
     };
-    let v0 = storage(&stick, &master);
-    let e0 = master.energy();
-    let vs0 = slave_storage(&slave, &robot);
-    let es0 = slave.energy();
+    let v0 = storage(&stick, master.law());
+    let e0 = master.law().energy();
+    let vs0 = slave_storage(slave.law(), &robot);
+    let es0 = slave.law().energy();
     let d2 = w * (v0[1] + e0[1]) + vs0 + es0;
 
-    let (mut up_counts, mut down_counts) = (PacketCounts::default(), PacketCounts::default());
     let mut work = [0.0; 2];
     let mut env_work = 0.0;
     let mut m = Margins {
@@ -450,6 +485,7 @@ pub(super) fn run(
     let mut prev_vel = Vector2::zeros();
     let mut accel = Vector2::zeros();
     let mut invalid_plant = 0u64;
+    let mut stopped_ticks = 0u64;
     let mut applied_nu_set = 0.0;
     let mut max_q = [0.0f64; 2];
     let mut trace = Trace::new(COLUMNS);
@@ -466,22 +502,29 @@ pub(super) fn run(
         if master_due {
             let q = stick.q();
             let qd = stick.qd();
-            while let Some(pkt) = down.deliver(&mut deck, t)? {
-                down_counts.received += 1;
-                match master.receive(&pkt, &q) {
-                    Ok(r) => {
-                        down_counts.accepted += 1;
-                        down_counts.modulated += u64::from(r.modulated[0] || r.modulated[1]);
-                    }
-                    Err(_) => down_counts.rejected += 1,
-                }
+            let mut packets = Packets::new();
+            while let Some(packet) = down.deliver(&mut deck, t)? {
+                packets.push(Incoming {
+                    session: SIM_SESSION,
+                    packet,
+                });
             }
-            let out = master.step(dt, &q, &qd);
+            let reading = StickReading {
+                q,
+                q_dot: qd,
+                reengage: false,
+            };
+            let out = master.tick(
+                Nanos(t_ns),
+                &WmrMasterInputs {
+                    reading: Some(reading),
+                    packets,
+                },
+            );
             force = out.force;
             human = deck.human2(|| hand.force(t, robot.state(), &q, &qd))?;
-            if up_timer.poll_secs(t) {
-                up_counts.sent += 1;
-                up.send(&deck, t, master.packet());
+            for p in out.sends.as_slice() {
+                up.send(&deck, t, *p);
             }
         }
         // ---- slave, 500 Hz ----
@@ -498,31 +541,33 @@ pub(super) fn run(
             if let Some(e) = refused {
                 return Err(ScenarioError::Config(format!("sonar: {e:?}")));
             }
-            if let Some(r) = ranges {
-                delta = field.render(&r).delta;
-            }
             contact_delta = contact.delta(&world, &s);
-            let meas = robot.measurement();
-            while let Some(pkt) = up.deliver(&mut deck, t)? {
-                up_counts.received += 1;
-                match slave.receive(&pkt, &meas) {
-                    Ok(r) => {
-                        up_counts.accepted += 1;
-                        up_counts.modulated += u64::from(r.modulated);
-                    }
-                    Err(_) => up_counts.rejected += 1,
-                }
+            let mut packets = Packets::new();
+            while let Some(packet) = up.deliver(&mut deck, t)? {
+                packets.push(Incoming {
+                    session: SIM_SESSION,
+                    packet,
+                });
             }
-            let out = slave.step(dts, &meas, &delta);
+            let out = slave.tick(
+                Nanos(t_ns),
+                &WmrSlaveInputs {
+                    measurement: Some(robot.measurement()),
+                    ranges,
+                    packets,
+                },
+            );
+            delta = out.state.delta;
             command = out.command;
-            if down_timer.poll_secs(t) {
-                down_counts.sent += 1;
-                down.send(&deck, t, slave.packet());
+            stopped_ticks += u64::from(out.state.stopped);
+            for p in out.sends.as_slice() {
+                down.send(&deck, t, *p);
             }
         }
         // ---- accounting, where both loops just stepped ----
         if master_due && slave_due {
-            let v = storage(&stick, &master);
+            let (master, slave) = (master.law(), slave.law());
+            let v = storage(&stick, master);
             let e = master.energy();
             let p = master.pspm();
             // No term for PSPM's deficit: energy no reservoir covered is a
@@ -550,7 +595,7 @@ pub(super) fn run(
                 } else {
                     0.0
                 };
-                let vs = slave_storage(&slave, &robot);
+                let vs = slave_storage(slave, &robot);
                 let es = slave.energy();
                 let lhs = w * work[1] + env_work;
                 let rhs = w * (v[1] - v0[1] + e[1] - e0[1]) + vs - vs0 + es - es0;
@@ -572,8 +617,8 @@ pub(super) fn run(
         if i % record_every == 0 {
             let q = stick.q();
             let qd = stick.qd();
-            let ybar = master.set_position();
-            let e = master.energy();
+            let ybar = master.law().set_position();
+            let e = master.law().energy();
             let steer = if mode.steers_heading() {
                 s.phi
             } else {
@@ -602,7 +647,7 @@ pub(super) fn run(
                 delta[1],
                 e[0],
                 e[1],
-                sc.slave_energy_to_wire(slave.energy()),
+                sc.slave_energy_to_wire(slave.law().energy()),
                 port1,
                 port2,
                 storage_now,
@@ -636,7 +681,7 @@ pub(super) fn run(
         work[1] += human[1] * dq[1];
         if slave_due {
             let phi_before = robot.state().phi;
-            applied_nu_set = slave.set_position()[0];
+            applied_nu_set = slave.law().set_position()[0];
             if robot.step(dts, &command, contact_delta).is_err() {
                 invalid_plant += 1;
             }
@@ -705,6 +750,9 @@ pub(super) fn run(
     summary.figure("storage1_margin_J", m.storage1);
     summary.figure("storage2_margin_J", m.storage2);
     summary.figure("passivity_margin_J", m.port1.min(m.port2));
+    let (master_counts, slave_counts) = (master.counts(), slave.counts());
+    let slave_link_trips = slave.peer().trips();
+    let (master, slave) = (master.law(), slave.law());
     let ps = master.pspm();
     let modulated_master = ps[0].stats().modulated + ps[1].stats().modulated;
     let modulated_slave = slave.heading_pspm_stats().map_or(0, |s| s.modulated);
@@ -747,8 +795,25 @@ pub(super) fn run(
         LinkSummary::of(up.channel()),
         LinkSummary::of(down.channel()),
     ]);
-    up_counts.lost = up_link.lost;
-    down_counts.lost = down_link.lost;
+    // Each direction's packets: sent by one core, judged by the other.
+    let up_counts = PacketCounts {
+        sent: master_counts.sent,
+        received: slave_counts.received,
+        accepted: slave_counts.accepted,
+        modulated: slave_counts.modulated,
+        rejected: slave_counts.rejected,
+        lost: up_link.lost,
+    };
+    let down_counts = PacketCounts {
+        sent: slave_counts.sent,
+        received: master_counts.received,
+        accepted: master_counts.accepted,
+        modulated: master_counts.modulated,
+        rejected: master_counts.rejected,
+        lost: down_link.lost,
+    };
+    summary.figure("wmr_stopped_ticks", stopped_ticks as f64);
+    summary.figure("slave_link_trips", slave_link_trips as f64);
     let ms = |s: LinkSummary| s.fresh_separation.unwrap_or(f64::NAN) * 1e3;
     summary.figure("packet_interval_at_wmr_ms", ms(up_link));
     summary.figure("packet_interval_at_master_ms", ms(down_link));
