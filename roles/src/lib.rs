@@ -19,6 +19,9 @@
 //!
 //! | module | what |
 //! | --- | --- |
+//! | [`role`] | [`Core`], the trait every role's core implements |
+//! | [`record`] | the byte form of inputs and outputs |
+//! | [`tape`] | a core's recording and its byte-for-byte [`replay`](tape::replay) |
 //! | [`time`] | [`Nanos`], the one time type (integer nanoseconds) |
 //! | [`received`] | [`Received`], the packets of one tick |
 //! | [`peer`] | [`PeerLink`](peer::PeerLink): the peer's sessions and the link watchdog |
@@ -27,10 +30,14 @@
 
 pub mod peer;
 pub mod received;
+pub mod record;
+pub mod role;
 pub mod send_timer;
+pub mod tape;
 pub mod time;
 pub mod wmr;
 
 pub use received::Received;
+pub use role::Core;
 pub use send_timer::SendTimer;
 pub use time::Nanos;

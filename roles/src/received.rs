@@ -59,6 +59,11 @@ impl<P: Copy + Default, const N: usize> Received<P, N> {
         self.overflow
     }
 
+    /// Set the overflow count (a recorded list read back).
+    pub fn set_overflow(&mut self, n: u32) {
+        self.overflow = n;
+    }
+
     /// Empty again (the overflow count too).
     pub fn clear(&mut self) {
         self.len = 0;

@@ -12,9 +12,11 @@
 //! | [`master`] | [`WmrMasterCore`]: laws (3.6), (3.8), (3.24), (3.30), (3.32), (3.43) |
 //! | [`slave`] | [`WmrSlaveCore`]: laws (3.7), (3.9), (3.25), (3.31), (3.33), (3.44), the obstacle force, the stops |
 //! | [`counts`] | [`WmrCounts`], what a core counted |
+//! | [`record`] | their inputs' and outputs' byte form; the cores as [`Core`](crate::Core)s |
 
 pub mod counts;
 pub mod master;
+pub mod record;
 pub mod slave;
 
 pub use counts::WmrCounts;
