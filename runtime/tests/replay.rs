@@ -35,8 +35,21 @@ fn replay(file: &Path) -> Output {
 
 /// Copy `src` to `dst` through the project's MCAP writer, each message
 /// passed through `edit(topic, index on its channel, json)` (`None`
-/// drops it); channels, schemas and metadata kept.
+/// drops it); channels, schemas and metadata kept. Binary channels (the
+/// cores' frames) are copied as they are.
 fn rewrite(src: &Path, dst: &Path, mut edit: impl FnMut(&str, usize, &str) -> Option<String>) {
+    rewrite_bytes(src, dst, |topic, i, data| match std::str::from_utf8(data) {
+        Ok(json) if !topic.starts_with("core/") => edit(topic, i, json).map(String::into_bytes),
+        _ => Some(data.to_vec()),
+    });
+}
+
+/// [`rewrite`] on the raw bytes of every message.
+fn rewrite_bytes(
+    src: &Path,
+    dst: &Path,
+    mut edit: impl FnMut(&str, usize, &[u8]) -> Option<Vec<u8>>,
+) {
     let bytes = std::fs::read(src).unwrap();
     let mut out = McapFile::create(dst).unwrap();
     for r in mcap::read::LinearReader::new(&bytes).unwrap() {
@@ -49,17 +62,23 @@ fn rewrite(src: &Path, dst: &Path, mut edit: impl FnMut(&str, usize, &str) -> Op
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let topic = m.channel.topic.clone();
-        let ch = *channels.entry(topic.clone()).or_insert_with(|| {
-            let s = m.channel.schema.as_ref().unwrap();
-            let schema: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
-            out.add_json_channel(&topic, &s.name, &schema).unwrap()
-        });
+        let ch =
+            *channels
+                .entry(topic.clone())
+                .or_insert_with(|| match m.channel.schema.as_ref() {
+                    Some(s) => {
+                        let schema: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
+                        out.add_json_channel(&topic, &s.name, &schema).unwrap()
+                    }
+                    None => out
+                        .add_binary_channel(&topic, &m.channel.message_encoding)
+                        .unwrap(),
+                });
         let n = counts.entry(topic.clone()).or_default();
         let i = *n;
         *n += 1;
-        let json = std::str::from_utf8(&m.data).unwrap();
-        if let Some(j) = edit(&topic, i, json) {
-            out.write(ch, m.sequence, m.log_time, j.as_bytes()).unwrap();
+        if let Some(d) = edit(&topic, i, &m.data) {
+            out.write(ch, m.sequence, m.log_time, &d).unwrap();
         }
     }
     out.finish().unwrap();
@@ -367,6 +386,32 @@ fn replays_from_inputs_and_a_nudge_differs(
         log.contains(&format!("re-run from its {steps} steps of recorded inputs")),
         "{log}"
     );
+    if scenario.starts_with("wmr_") {
+        // Each core's ticks, recorded, replayed through a fresh core (the
+        // slave ticks at 500 Hz).
+        for (role, ticks) in [("wmr_master", steps), ("wmr_slave", steps / 2.0)] {
+            let said = format!("core `{role}`: {ticks} ticks identical through a fresh core");
+            assert!(log.contains(&said), "{said}: {log}");
+        }
+        // The device position `q₁` in master tick 1500's recorded inputs
+        // moved (byte 6 of its bits, after `now` and the reading's tag):
+        // the fresh core differs at that tick.
+        let altered = dir.join("altered-core.mcap");
+        rewrite_bytes(&file, &altered, |topic, i, data| {
+            let mut d = data.to_vec();
+            if topic == "core/wmr_master" && i == 1500 {
+                d[8 + 1 + 6] ^= 0x10;
+            }
+            Some(d)
+        });
+        let bad = replay(&altered);
+        let log = text(&bad);
+        assert_eq!(bad.status.code(), Some(1), "{log}");
+        assert!(
+            log.contains("core `wmr_master` differs: tick #1500 "),
+            "{log}"
+        );
+    }
     let nudged = dir.join("nudged.mcap");
     let has = |v: &serde_json::Value| v[field].as_array().is_some_and(|a| a.len() > n);
     nudge(&file, &nudged, "sim/inputs", 1000, has, (field, n));
@@ -385,7 +430,8 @@ fn an_autonomous_flight_replays_from_its_wind_and_frames() {
 
 /// A WMR drive (`wmr_fig5_11_corner`: the sonar steers it clear of a
 /// corner) records its operator force, packet fates and sonar ranges and
-/// replays from them; the side sonar's range (0.6 m from the wall, inside
+/// replays from them, and its two cores' recorded ticks replay through
+/// fresh cores; the side sonar's range (0.6 m from the wall, inside
 /// the field's 1 m) nudged by 1 mm makes it differ.
 #[test]
 fn a_wmr_drive_replays_from_its_hand_packets_and_sonar() {

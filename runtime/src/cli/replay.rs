@@ -13,6 +13,7 @@ fn sim(path: &std::path::Path) -> ExitCode {
             eprintln!("teleop replay: {e}");
             ExitCode::from(2)
         }
+        Ok(r) if !cores(&r.cores) => ExitCode::from(1),
         Ok(r) => match &r.first_mismatch {
             Some((topic, i, rec, rep)) => {
                 println!(
@@ -41,6 +42,24 @@ fn sim(path: &std::path::Path) -> ExitCode {
             }
         },
     }
+}
+
+/// Print each core channel's replay; true if all were identical.
+fn cores(replays: &[teleop_runtime::replay::cores::CoreReplay]) -> bool {
+    let mut ok = true;
+    for c in replays {
+        match &c.result {
+            Ok(n) => println!(
+                "replay: core `{}`: {n} ticks identical through a fresh core",
+                c.role
+            ),
+            Err(e) => {
+                println!("replay: core `{}` differs: {e}", c.role);
+                ok = false;
+            }
+        }
+    }
+    ok
 }
 
 /// Arguments of `teleop replay`.

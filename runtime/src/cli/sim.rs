@@ -112,6 +112,10 @@ fn run_one(
     out: &std::path::Path,
     mcap: Option<&std::path::Path>,
 ) -> Result<bool, String> {
+    // A recording holds each core's ticks too (`[run] record_cores`), so
+    // `teleop replay` can feed them through fresh cores.
+    let recording = mcap.map(|_| with_core_recording(overrides));
+    let overrides = recording.as_deref().or(overrides);
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{prefix:>28} [{bar:40}] {percent:>3}% {elapsed}")
@@ -169,6 +173,21 @@ fn run_one(
         );
     }
     Ok(sum.all_passed())
+}
+
+/// `overrides` (TOML) with `[run] record_cores = true`; as they are if
+/// they do not parse (the run reports that).
+fn with_core_recording(overrides: Option<&str>) -> String {
+    let Ok(mut table) = overrides.unwrap_or("").parse::<toml::Table>() else {
+        return overrides.unwrap_or("").to_owned();
+    };
+    let run = table
+        .entry("run")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let Some(run) = run.as_table_mut() {
+        run.insert("record_cores".into(), toml::Value::Boolean(true));
+    }
+    toml::to_string(&table).unwrap_or_default()
 }
 
 /// The scenario's default config with `overrides` merged over it (TOML),

@@ -186,6 +186,19 @@ impl McapFile {
         .map(ChannelId)
     }
 
+    /// A channel `topic` of schema-less binary messages in `encoding` (a
+    /// core's tick frames, [`teleop_roles::tape`]).
+    pub fn add_binary_channel(
+        &mut self,
+        topic: &str,
+        encoding: &str,
+    ) -> Result<ChannelId, McapError> {
+        self.with(McapOp::Channel, |w| {
+            w.add_channel(0, topic, encoding, &BTreeMap::new())
+        })
+        .map(ChannelId)
+    }
+
     /// One message on `channel`: `json` (a JSON object's text) logged and
     /// published at `t_ns`, numbered `sequence`.
     pub fn write(

@@ -288,5 +288,28 @@ pub fn write_outcome(
             file.write(ch, k as u32, t_ns, &buf)?;
         }
     }
+    for tape in &outcome.cores {
+        let ch = file.add_binary_channel(&core_topic(tape.role), CORE_ENCODING)?;
+        for (k, frame) in tape.frames.iter().enumerate() {
+            // Every frame starts with its tick's `now` (u64 LE).
+            let t_ns = frame
+                .get(..8)
+                .map_or(0, |b| u64::from_le_bytes(b.try_into().expect("8 bytes")));
+            file.write(ch, k as u32, t_ns, frame)?;
+        }
+    }
     file.finish()
 }
+
+/// The channel of a core's tick frames: `core/ROLE`.
+pub fn core_topic(role: &str) -> String {
+    format!("{CORE_PREFIX}{role}")
+}
+
+/// The topic prefix of the core channels.
+pub const CORE_PREFIX: &str = "core/";
+
+/// The message encoding of a core channel: the frames of
+/// [`teleop_roles::tape`] (`now`, inputs, outputs in their `Record` byte
+/// form).
+pub const CORE_ENCODING: &str = "teleop.core-frame.v1";

@@ -11,7 +11,11 @@
 //! produces, serialised as the recorder serialises it, byte for byte with
 //! the recorded one. A `teleop sim --mcap` recording is re-run from its
 //! recorded config and seed ([`sim::replay`]) and every message compared.
+//! A recording's core channels (`core/ROLE`: every tick's inputs and
+//! outputs of a role's core) replay through fresh cores the same way for
+//! every role ([`cores::replay_cores`]).
 
+pub mod cores;
 pub mod flight;
 pub mod json_tokens;
 pub mod master;

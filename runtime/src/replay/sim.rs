@@ -31,6 +31,8 @@ pub struct SimReplay {
     pub summary_identical: bool,
     /// Steps of recorded inputs played (`None`: re-run from the seed).
     pub inputs_played: Option<u64>,
+    /// Each core channel replayed through a fresh core.
+    pub cores: Vec<super::cores::CoreReplay>,
 }
 
 /// Each channel's messages in order: (log time, data).
@@ -139,7 +141,14 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
     if messages == 0 && first_mismatch.is_none() {
         return Err(format!("{}: no messages to compare", path.display()));
     }
+    let cores = super::cores::replay_cores(
+        &config,
+        recorded
+            .iter()
+            .map(|(t, m)| (t.as_str(), m.iter().map(|(_, d)| d.as_slice()).collect())),
+    );
     Ok(SimReplay {
+        cores,
         scenario: name,
         messages,
         first_mismatch,

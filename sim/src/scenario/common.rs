@@ -33,6 +33,12 @@ pub struct RunConfig {
     pub duration: f64,
     /// Period of the recorded trace \[s\] (a multiple of the base tick).
     pub record_period: f64,
+    /// Also record every tick of each role's core, inputs and outputs
+    /// ([`Outcome::cores`](crate::scenario::Outcome::cores)), for a
+    /// byte-for-byte replay through fresh cores (`teleop sim --mcap` sets
+    /// it). Off by default: a minute of the WMR is ~40 MB.
+    #[serde(default)]
+    pub record_cores: bool,
 }
 
 impl RunConfig {

@@ -45,6 +45,10 @@ pub struct Outcome {
     /// The run's exogenous inputs, if the scenario records them (see
     /// [`crate::tape`]).
     pub tape: Option<crate::tape::Tape>,
+    /// Each role core's ticks, inputs and outputs, when `[run]
+    /// record_cores` is set and the scenario runs its roles as cores
+    /// ([`teleop_roles::tape`]).
+    pub cores: Vec<teleop_roles::tape::CoreTape>,
 }
 
 impl Outcome {

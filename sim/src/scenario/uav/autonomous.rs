@@ -244,5 +244,6 @@ pub(super) fn run(
         summary,
         figures,
         tape: deck.finish(steps)?,
+        cores: Vec::new(),
     })
 }

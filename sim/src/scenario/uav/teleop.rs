@@ -836,6 +836,7 @@ pub fn report(
         summary,
         figures,
         tape: None,
+        cores: Vec::new(),
     }
 }
 

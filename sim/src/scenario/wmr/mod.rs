@@ -8,6 +8,8 @@ pub mod driver;
 pub mod robot;
 mod teleop;
 
+pub use teleop::cores;
+
 use super::{Outcome, Progress, ScenarioError, ScenarioInfo};
 
 macro_rules! wmr_scenarios {

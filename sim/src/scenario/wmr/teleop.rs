@@ -42,6 +42,7 @@ use teleop_control::wmr::{
     predicted_hard_contact_force,
 };
 use teleop_roles::Nanos;
+use teleop_roles::tape::CoreTape;
 use teleop_roles::wmr::{
     Incoming, Packets, StickReading, WmrLinkParams, WmrMasterCore, WmrMasterInputs, WmrSlaveCore,
     WmrSlaveInputs,
@@ -314,6 +315,16 @@ enum Hand {
 }
 
 impl Hand {
+    /// Let the operator see the robot at `t`: the driver advances along its
+    /// route. Called every master tick, also when the force itself is
+    /// played from a tape (a replay), so the route's progress (and the
+    /// `route_finished` check) is the recorded run's.
+    fn observe(&mut self, t: f64, robot: &WmrState) {
+        if let Hand::Driver(d) = self {
+            d.target(t, robot);
+        }
+    }
+
     fn force(
         &mut self,
         t: f64,
@@ -393,40 +404,14 @@ pub(super) fn run(
     let sc = cfg.scaling;
     sc.validate().map_err(|e| invalid("scaling", e))?;
     let mut stick = Joystick::new(cfg.joystick).map_err(|e| invalid("joystick", e))?;
-    let q0 = stick.q();
-    let link = |c: &ChannelParams| WmrLinkParams {
-        send_period: Nanos::from_secs(c.send_period),
-        watchdog: cfg.watchdog,
-        held_at_start: false,
-    };
-    let mut master = WmrMasterCore::new(
-        mode,
-        cfg.master,
-        &sc,
-        q0,
-        link(&cfg.link.master_to_slave),
-        Nanos::ZERO,
-    )
-    .map_err(|e| invalid("master", e))?;
-    let start = WmrState {
-        x: cfg.start.x,
-        y: cfg.start.y,
-        phi: cfg.start.phi,
-        nu: 0.0,
-        omega: 0.0,
-    };
-    let mut robot = Robot::new(mode, cfg.wmr_dynamic, cfg.wmr_kinematic, start)?;
-    let mut slave = WmrSlaveCore::new(
-        mode,
-        cfg.slave,
-        &sc,
-        &robot.measurement(),
-        cfg.obstacle_force,
-        link(&cfg.link.slave_to_master),
-        Nanos::from_secs(SONAR_SILENT_PERIODS / cfg.sonar.rate),
-        Nanos::ZERO,
-    )
-    .map_err(|e| invalid("slave", e))?;
+    let mut robot = Robot::new(mode, cfg.wmr_dynamic, cfg.wmr_kinematic, start(&cfg))?;
+    let (mut master, mut slave) = build_cores(&cfg, &stick, &robot)?;
+    let mut tapes = cfg.run.record_cores.then(|| {
+        (
+            CoreTape::of::<WmrMasterCore>(),
+            CoreTape::of::<WmrSlaveCore>(),
+        )
+    });
     let world = World::new(cfg.world.clone()).map_err(|e| invalid("world", e))?;
     let mut sonar =
         Rangefinders::new(cfg.sonar, Rng::fork(seed, "sonar")).map_err(|e| invalid("sonar", e))?;
@@ -514,14 +499,16 @@ pub(super) fn run(
                 q_dot: qd,
                 reengage: false,
             };
-            let out = master.tick(
-                Nanos(t_ns),
-                &WmrMasterInputs {
-                    reading: Some(reading),
-                    packets,
-                },
-            );
+            let inputs = WmrMasterInputs {
+                reading: Some(reading),
+                packets,
+            };
+            let out = master.tick(Nanos(t_ns), &inputs);
+            if let Some((m, _)) = &mut tapes {
+                m.record::<WmrMasterCore>(Nanos(t_ns), &inputs, &out);
+            }
             force = out.force;
+            hand.observe(t, robot.state());
             human = deck.human2(|| hand.force(t, robot.state(), &q, &qd))?;
             for p in out.sends.as_slice() {
                 up.send(&deck, t, *p);
@@ -549,14 +536,15 @@ pub(super) fn run(
                     packet,
                 });
             }
-            let out = slave.tick(
-                Nanos(t_ns),
-                &WmrSlaveInputs {
-                    measurement: Some(robot.measurement()),
-                    ranges,
-                    packets,
-                },
-            );
+            let inputs = WmrSlaveInputs {
+                measurement: Some(robot.measurement()),
+                ranges,
+                packets,
+            };
+            let out = slave.tick(Nanos(t_ns), &inputs);
+            if let Some((_, s)) = &mut tapes {
+                s.record::<WmrSlaveCore>(Nanos(t_ns), &inputs, &out);
+            }
             delta = out.state.delta;
             command = out.command;
             stopped_ticks += u64::from(out.state.stopped);
@@ -858,7 +846,65 @@ pub(super) fn run(
         summary,
         figures,
         tape: deck.finish(steps)?,
+        cores: tapes.map_or_else(Vec::new, |(m, s)| vec![m, s]),
     })
+}
+
+/// The WMR's start state, at rest (`[start]`).
+fn start(cfg: &Config) -> WmrState {
+    WmrState {
+        x: cfg.start.x,
+        y: cfg.start.y,
+        phi: cfg.start.phi,
+        nu: 0.0,
+        omega: 0.0,
+    }
+}
+
+/// The master and slave cores of a run, at its start: the device at rest
+/// in `stick`'s position, the robot in `robot`'s.
+fn build_cores(
+    cfg: &Config,
+    stick: &Joystick,
+    robot: &Robot,
+) -> Result<(WmrMasterCore, WmrSlaveCore), ScenarioError> {
+    let sc = cfg.scaling;
+    let link = |c: &ChannelParams| WmrLinkParams {
+        send_period: Nanos::from_secs(c.send_period),
+        watchdog: cfg.watchdog,
+        held_at_start: false,
+    };
+    let master = WmrMasterCore::new(
+        cfg.mode,
+        cfg.master,
+        &sc,
+        stick.q(),
+        link(&cfg.link.master_to_slave),
+        Nanos::ZERO,
+    )
+    .map_err(|e| invalid("master", e))?;
+    let slave = WmrSlaveCore::new(
+        cfg.mode,
+        cfg.slave,
+        &sc,
+        &robot.measurement(),
+        cfg.obstacle_force,
+        link(&cfg.link.slave_to_master),
+        Nanos::from_secs(SONAR_SILENT_PERIODS / cfg.sonar.rate),
+        Nanos::ZERO,
+    )
+    .map_err(|e| invalid("slave", e))?;
+    Ok((master, slave))
+}
+
+/// Fresh master and slave cores for the run whose whole configuration is
+/// `config` (a recording's), as [`run`] builds them: what a replay of the
+/// run's core recordings feeds.
+pub fn cores(config: &str) -> Result<(WmrMasterCore, WmrSlaveCore), ScenarioError> {
+    let cfg: Config = config::load(config, None)?;
+    let stick = Joystick::new(cfg.joystick).map_err(|e| invalid("joystick", e))?;
+    let robot = Robot::new(cfg.mode, cfg.wmr_dynamic, cfg.wmr_kinematic, start(&cfg))?;
+    build_cores(&cfg, &stick, &robot)
 }
 
 /// The checks computed from the recorded trace: stability, coordination,
