@@ -149,7 +149,8 @@ fn percentiles_match_a_brute_force_sort_to_the_bucket_edge() {
         let mut h = Histogram::new();
         let mut samples = Vec::with_capacity(n);
         for _ in 0..n {
-            // Log-uniform from 100 ns to 1 s: covers underflow and overflow.
+            // Log-uniform from 100 ns to 1 s: the exact buckets below 256 ns
+            // and the log-linear ones above.
             let u = (splitmix(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
             let v = (100.0 * 10f64.powf(7.0 * u)) as u64;
             samples.push(v);
@@ -171,16 +172,17 @@ fn percentiles_match_a_brute_force_sort_to_the_bucket_edge() {
                 "seed {seed} q {q}"
             );
             assert!(reported >= exact, "an upper bound");
-            if (1_000..100_000_000).contains(&exact) {
-                assert!(reported as f64 <= exact as f64 * 1.13, "within one bucket");
-            }
+            // Within 1 % (the bucket layout's 1/128 = 0.78 %).
+            assert!(
+                reported as f64 <= exact as f64 * 1.01,
+                "within 1 %: {reported} for {exact}"
+            );
         }
         assert_eq!(h.p50(), h.quantile(0.5));
         assert_eq!(h.p99(), h.quantile(0.99));
         assert_eq!(h.p99_9(), h.quantile(0.999));
         assert_eq!(h.p99_99(), h.quantile(0.9999));
-        let over = samples.iter().filter(|&&v| v >= 100_000_000).count() as u64;
-        assert_eq!(h.overflow(), over);
+        assert_eq!(h.overflow(), 0);
     }
 }
 

@@ -7,10 +7,6 @@ use teleop_link::wire::Echo;
 
 use crate::executor::Histogram;
 
-/// The lowest edge of the round-trip histogram: 100 µs (five decades, up
-/// to 10 s; the thesis's long link is 1-2 s).
-pub const ROUND_TRIP_LOWEST_NS: u64 = 100_000;
-
 /// One round trip per packet of ours the peer echoed: the first packet
 /// that echoes a sequence number newer than the last measured one (later
 /// packets echoing the same one, and duplicates, add nothing).
@@ -28,7 +24,7 @@ impl RoundTrips {
         Self {
             own_session,
             last_seq: 0,
-            histogram: Histogram::spanning(ROUND_TRIP_LOWEST_NS),
+            histogram: Histogram::new(),
         }
     }
 

@@ -19,7 +19,7 @@ pub fn session_hex(id: u64) -> String {
 
 /// The round trips as JSON \[s\]: count, exact min and max, and the bucket
 /// upper bounds of the median and the 99th percentile (at most one bucket,
-/// 12 %, above the true value).
+/// 0.78 %, above the true value).
 pub fn round_trip_json(h: &Histogram) -> Value {
     let s = |ns: u64| ns as f64 * 1e-9;
     json!({
