@@ -15,6 +15,7 @@
 //! [`WakeListener`] are the event pair a consumer with no period of its own
 //! (recorder, link sender) blocks on instead of spinning.
 
+mod core_frame;
 mod diag;
 mod error;
 mod flight_inputs;
@@ -33,6 +34,7 @@ mod vp;
 mod vp_inputs;
 mod wake;
 
+pub use core_frame::{CORE_FRAME_BYTES, CoreFrame};
 pub use diag::{LoopDiag, LoopName};
 pub use error::{OpenError, ReceiveError, SendError};
 pub use flight_inputs::{FLIGHT_MAX_FRAMES, FlightInputs, mocap_end};

@@ -8,6 +8,7 @@
 //! packets, mocap frames) have no history, so a process that (re)joins
 //! starts from fresh data.
 
+use crate::core_frame::CoreFrame;
 use crate::diag::LoopDiag;
 use crate::flight_inputs::FlightInputs;
 use crate::frame::WireFrame;
@@ -119,6 +120,12 @@ pub const VP_INPUTS: Topic<VpInputs> = Topic::new("vp/inputs", REPLAYED_SLOW);
 /// frames, desired trajectory) → recorder, 50 Hz, every sample (replay
 /// feeds them).
 pub const FLIGHT_INPUTS: Topic<FlightInputs> = Topic::new("flight/inputs", REPLAYED_SLOW);
+/// `core/wmr_master`: every tick of the WMR master's core (time, inputs,
+/// outputs) → recorder, 1 kHz, every sample (replay feeds them to a fresh
+/// core).
+pub const CORE_WMR_MASTER: Topic<CoreFrame> = Topic::new("core/wmr_master", REPLAYED);
+/// `core/wmr_slave`: every tick of the WMR slave's core → recorder, 500 Hz.
+pub const CORE_WMR_SLAVE: Topic<CoreFrame> = Topic::new("core/wmr_slave", REPLAYED);
 /// `diag/loops`: every loop's deadline statistics, about 1 Hz each; one
 /// publisher per loop.
 pub const DIAG_LOOPS: Topic<LoopDiag> = Topic::new(

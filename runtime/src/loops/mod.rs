@@ -10,6 +10,7 @@
 //! counted and put the loop in its safe state.
 
 pub mod amplifier;
+pub mod core_frames;
 pub mod flight;
 pub mod flight_core;
 pub mod master;

@@ -11,7 +11,10 @@
 //! - [`run_trace`]: the trace and 3-D view of a `teleop run` recording.
 //! - [`progress`]: the progress of a `teleop run` on stderr.
 //! - [`tape`]: a `teleop sim` run's recorded inputs, for replay.
+//! - [`core_frames`]: the cores' tick frames (`core/ROLE`) a `teleop run`
+//!   recorder drains to binary channels, for replay through fresh cores.
 
+pub mod core_frames;
 pub mod figures;
 pub mod foxglove;
 pub mod json;

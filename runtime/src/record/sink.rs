@@ -157,6 +157,35 @@ impl TopicSink {
         Ok(())
     }
 
+    /// The channel `core/ROLE` of a core's tick frames ([`CORE_ENCODING`]),
+    /// in the file only (the live view shows JSON).
+    pub fn add_core_channel(&mut self, role: &str) -> Result<SinkChannel, McapError> {
+        let file = match &mut self.file {
+            Some(f) => Some(f.add_binary_channel(&core_topic(role), CORE_ENCODING)?),
+            None => None,
+        };
+        Ok(SinkChannel { file, live: None })
+    }
+
+    /// One core frame on `channel` (see [`add_core_channel`](Self::add_core_channel)),
+    /// logged at `t_ns`; an error ends the file, as in
+    /// [`write_json`](Self::write_json).
+    pub fn write_frame(
+        &mut self,
+        channel: SinkChannel,
+        sequence: u32,
+        t_ns: u64,
+        frame: &[u8],
+    ) -> Result<(), McapError> {
+        if let (Some(f), Some(ch)) = (&mut self.file, channel.file)
+            && let Err(e) = f.write(ch, sequence, t_ns, frame)
+        {
+            self.file = None;
+            return Err(e);
+        }
+        Ok(())
+    }
+
     /// Write one sample, logged and published at its own `t_ns`.
     pub fn write<T: JsonMessage>(&mut self, sample: &T) -> Result<(), McapError> {
         let Some(&(_, ch)) = self.channels.iter().find(|(t, _)| *t == T::TOPIC) else {
