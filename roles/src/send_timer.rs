@@ -73,14 +73,14 @@ impl SendTimer {
         true
     }
 
-    /// How many send periods have come due by `now`, at most `cap`, and
-    /// advance past `now`: a loop slower than its link's send period
-    /// sends that many packets at its tick, each with its own number (and
-    /// its own fate in the network), as a sender polled at every period
-    /// would.
+    /// How many grid points have come due by `now`, at most `cap`, and
+    /// advance past `now`: a loop slower than its link's send period (a
+    /// late tick of the runtime) sends that many packets at its tick, each
+    /// with its own number and its own fate in the network, as the
+    /// simulator's finer step would have. 0 if none is due.
     pub fn due(&mut self, now: crate::Nanos, cap: u64) -> u64 {
         let next = self.next_ns;
-        if !self.poll(now.0) {
+        if now.0 < next || !self.poll(now.0) {
             return 0;
         }
         ((now.0 - next) / self.period_ns + 1).min(cap)
@@ -105,6 +105,17 @@ impl SendTimer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Nanos;
+
+    #[test]
+    fn a_late_tick_sends_what_came_due_up_to_the_cap() {
+        let mut timer = SendTimer::new(5).unwrap();
+        assert_eq!(timer.due(Nanos(0), 4), 1);
+        assert_eq!(timer.due(Nanos(3), 4), 0);
+        assert_eq!(timer.due(Nanos(16), 4), 3, "grid points 5, 10, 15");
+        assert_eq!(timer.due(Nanos(100), 4), 4, "capped");
+        assert_eq!(timer.next_due_ns(), 105);
+    }
 
     #[test]
     fn sends_once_per_period_from_a_faster_loop() {
@@ -134,16 +145,6 @@ mod tests {
         assert_eq!(timer.next_due_ns(), 53);
         assert!(!timer.poll(52));
         assert!(timer.poll(53));
-    }
-
-    #[test]
-    fn due_counts_the_periods_a_slow_loop_covers() {
-        let mut timer = SendTimer::new(5).unwrap();
-        assert_eq!(timer.due(crate::Nanos(0), 4), 1);
-        assert_eq!(timer.due(crate::Nanos(4), 4), 0);
-        assert_eq!(timer.due(crate::Nanos(10), 4), 2);
-        assert_eq!(timer.due(crate::Nanos(100), 4), 4);
-        assert_eq!(timer.next_due_ns(), 105);
     }
 
     #[test]

@@ -11,6 +11,7 @@
 //! counted and put the loop in its safe state.
 
 pub mod amplifier;
+pub mod core_frames;
 pub mod flight;
 pub mod master;
 pub mod plant;

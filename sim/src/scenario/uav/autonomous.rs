@@ -257,5 +257,6 @@ pub(super) fn run(
         summary,
         figures,
         tape: deck.finish(steps)?,
+        cores: Vec::new(),
     })
 }

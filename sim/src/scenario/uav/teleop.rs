@@ -788,6 +788,7 @@ pub fn report(
         summary,
         figures,
         tape: None,
+        cores: Vec::new(),
     }
 }
 
