@@ -10,7 +10,9 @@
 
 use core::fmt;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use teleop_control::uav::DesiredTrajectory;
+use teleop_control::watchdog::LinkState;
 
 /// Why bytes did not decode, or did not fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -234,6 +236,60 @@ impl Record for Vector3<f64> {
     }
     fn take(r: &mut Reader<'_>) -> Result<Self, RecordError> {
         Ok(Vector3::from(<[f64; 3]>::take(r)?))
+    }
+}
+
+impl Record for LinkState {
+    fn put(&self, w: &mut Writer<'_>) -> Result<(), RecordError> {
+        let tag: u8 = match self {
+            LinkState::Engaged => 0,
+            LinkState::Holding => 1,
+            LinkState::Landing => 2,
+            LinkState::AwaitingReengage => 3,
+        };
+        tag.put(w)
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, RecordError> {
+        let at = r.position();
+        Ok(match u8::take(r)? {
+            0 => LinkState::Engaged,
+            1 => LinkState::Holding,
+            2 => LinkState::Landing,
+            3 => LinkState::AwaitingReengage,
+            tag => return Err(RecordError::BadTag { at, tag }),
+        })
+    }
+}
+
+impl Record for Rotation3<f64> {
+    /// Its matrix, column by column.
+    fn put(&self, w: &mut Writer<'_>) -> Result<(), RecordError> {
+        self.matrix().iter().try_for_each(|v| v.put(w))
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, RecordError> {
+        let mut m = [0.0; 9];
+        for v in &mut m {
+            *v = f64::take(r)?;
+        }
+        Ok(Rotation3::from_matrix_unchecked(
+            Matrix3::from_column_slice(&m),
+        ))
+    }
+}
+
+impl Record for DesiredTrajectory {
+    fn put(&self, w: &mut Writer<'_>) -> Result<(), RecordError> {
+        [self.x, self.v, self.a, self.j]
+            .iter()
+            .try_for_each(|v| v.put(w))
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, RecordError> {
+        Ok(DesiredTrajectory {
+            x: Vector3::take(r)?,
+            v: Vector3::take(r)?,
+            a: Vector3::take(r)?,
+            j: Vector3::take(r)?,
+        })
     }
 }
 

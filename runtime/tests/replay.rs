@@ -305,6 +305,16 @@ fn a_sim_recording_replays_identically_and_an_altered_row_is_found() {
         "{log}"
     );
     assert!(log.contains("messages and the summary identical"), "{log}");
+    // The three UAV roles' cores, recorded tick by tick (1 kHz, 100 Hz,
+    // 50 Hz), replay through fresh cores.
+    for (role, ticks) in [
+        ("haptic_master", 3000),
+        ("virtual_environment", 300),
+        ("flight", 150),
+    ] {
+        let said = format!("core `{role}`: {ticks} ticks identical through a fresh core");
+        assert!(log.contains(&said), "{said}: {log}");
+    }
     eprintln!("{log}");
 
     // The inputs are read back, not regenerated: the operator's force at

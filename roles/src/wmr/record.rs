@@ -1,7 +1,6 @@
 //! The byte form of the WMR cores' inputs and outputs
 //! ([`Record`](crate::record::Record)), and the cores as [`Core`]s.
 
-use teleop_control::watchdog::LinkState;
 use teleop_control::wmr::{MasterToSlave, PacketFlags, SlaveToMaster, WmrCommand, WmrMeasurement};
 
 use super::{
@@ -18,28 +17,6 @@ impl Record for PacketFlags {
     }
     fn take(r: &mut Reader<'_>) -> Result<Self, RecordError> {
         Ok(PacketFlags(u32::take(r)?))
-    }
-}
-
-impl Record for LinkState {
-    fn put(&self, w: &mut Writer<'_>) -> Result<(), RecordError> {
-        let tag: u8 = match self {
-            LinkState::Engaged => 0,
-            LinkState::Holding => 1,
-            LinkState::Landing => 2,
-            LinkState::AwaitingReengage => 3,
-        };
-        tag.put(w)
-    }
-    fn take(r: &mut Reader<'_>) -> Result<Self, RecordError> {
-        let at = r.position();
-        Ok(match u8::take(r)? {
-            0 => LinkState::Engaged,
-            1 => LinkState::Holding,
-            2 => LinkState::Landing,
-            3 => LinkState::AwaitingReengage,
-            tag => return Err(RecordError::BadTag { at, tag }),
-        })
     }
 }
 

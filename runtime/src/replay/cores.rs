@@ -5,6 +5,7 @@
 //! core is the role's (from the recorded config).
 
 use teleop_roles::Core;
+use teleop_roles::uav::{Flight, Master, VirtualEnvironment};
 use teleop_roles::wmr::{WmrMasterCore, WmrSlaveCore};
 
 use crate::record::sink::CORE_PREFIX;
@@ -38,9 +39,13 @@ pub fn replay_cores<'a>(
 
 fn replay_role(role: &str, config: &str, frames: Vec<&[u8]>) -> Result<u64, String> {
     let wmr = || teleop_sim::scenario::wmr::cores(config).map_err(|e| e.to_string());
+    let uav = || teleop_sim::scenario::uav::teleop::cores(config).map_err(|e| e.to_string());
     match role {
         WmrMasterCore::ROLE => through(wmr()?.0, frames),
         WmrSlaveCore::ROLE => through(wmr()?.1, frames),
+        Master::ROLE => through(uav()?.0, frames),
+        VirtualEnvironment::ROLE => through(uav()?.1, frames),
+        Flight::ROLE => through(uav()?.2, frames),
         other => Err(format!("no core is called `{other}`")),
     }
 }

@@ -8,6 +8,7 @@ use nalgebra::Vector3;
 use teleop_control::uav::{BacksteppingParams, EstimatorParams};
 use teleop_roles::Nanos;
 use teleop_roles::received::Received;
+use teleop_roles::tape::CoreTape;
 use teleop_roles::uav::flight::{Command, Desired, MAX_FRAMES, MocapEnd, MocapFrame};
 use teleop_roles::uav::virtual_environment::UavEstimate;
 use teleop_roles::uav::{Flight, FlightInputs, FlightOutputs};
@@ -55,6 +56,8 @@ pub struct FlightRig {
     /// The role's newest estimate, not yet read by the virtual
     /// environment.
     estimate: Option<UavEstimate>,
+    /// The flight core's ticks, when recorded.
+    tape: Option<CoreTape>,
 }
 
 impl FlightRig {
@@ -64,8 +67,7 @@ impl FlightRig {
         let wind = Wind::new(cfg.wind, Rng::fork(seed, "wind")).map_err(|e| invalid("wind", e))?;
         let mocap =
             Mocap::new(cfg.mocap, Rng::fork(seed, "mocap")).map_err(|e| invalid("mocap", e))?;
-        let flight = Flight::new(cfg.backstepping, cfg.estimator, Nanos::ZERO)
-            .map_err(|e| invalid("backstepping", e))?;
+        let flight = Self::core(cfg)?;
         let command = Command {
             thrust: cfg.backstepping.hover_thrust(),
             rates: Vector3::zeros(),
@@ -80,7 +82,25 @@ impl FlightRig {
             command,
             disturbance: Vector3::zeros(),
             estimate: None,
+            tape: None,
         })
+    }
+
+    /// The flight core of `cfg` at its start.
+    pub fn core(cfg: &FlightConfig) -> Result<Flight, ScenarioError> {
+        Flight::new(cfg.backstepping, cfg.estimator, Nanos::ZERO)
+            .map_err(|e| invalid("backstepping", e))
+    }
+
+    /// Record every tick of the flight core from now on
+    /// ([`take_core_tape`](Self::take_core_tape)).
+    pub fn record_core(&mut self) {
+        self.tape = Some(CoreTape::of::<Flight>());
+    }
+
+    /// The flight core's recorded ticks, if they were recorded.
+    pub fn take_core_tape(&mut self) -> Option<CoreTape> {
+        self.tape.take()
     }
 
     /// Sensors at time `t`: the Vicon samples the true pose and the newest
@@ -129,6 +149,9 @@ impl FlightRig {
         };
         self.frames.clear();
         let out = self.flight.tick(now, &inputs);
+        if let Some(t) = &mut self.tape {
+            t.record::<Flight>(now, &inputs, &out);
+        }
         if let Some(c) = out.command {
             self.command = c;
         }

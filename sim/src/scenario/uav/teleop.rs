@@ -18,9 +18,10 @@ use teleop_control::master::{HapticParams, predicted_contact_force, predicted_fr
 use teleop_control::virtual_point::VirtualPointParams;
 use teleop_control::watchdog::{LinkState, WatchdogParams};
 use teleop_roles::Nanos;
+use teleop_roles::tape::CoreTape;
 use teleop_roles::uav::master::{Feedback, HapticSample};
 use teleop_roles::uav::virtual_environment::UpPacket;
-use teleop_roles::uav::{Master, MasterInputs, VeInputs, VeSettings, VirtualEnvironment};
+use teleop_roles::uav::{Flight, Master, MasterInputs, VeInputs, VeSettings, VirtualEnvironment};
 
 use super::balance::{Balance, BooksSample};
 use super::reengage::{Presses, Reengage};
@@ -298,15 +299,13 @@ pub(super) fn run(
     let start = Vector3::from(cfg.start);
     let mut phantom = Phantom::new(cfg.phantom).map_err(|e| invalid("phantom", e))?;
     let q0 = phantom.q();
-    let mut master = Master::new(
-        cfg.master,
-        q0,
-        cfg.watchdog,
-        Nanos::from_secs(cfg.link.master_to_slave.send_period),
-        cfg.master.force_limit,
-        Nanos::ZERO,
-    )
-    .map_err(|e| invalid("master", e))?;
+    let (mut master, mut ve) = build_cores(&cfg, q0)?;
+    let mut tapes = cfg.run.record_cores.then(|| {
+        (
+            CoreTape::of::<Master>(),
+            CoreTape::of::<VirtualEnvironment>(),
+        )
+    });
     let mut operator = operator_for(&cfg, seed)?
         .build()
         .map_err(|e| invalid("operator", e))?;
@@ -317,9 +316,10 @@ pub(super) fn run(
         .map_err(|e| invalid(s2m.key(), e))?;
     let mut up = Wire::new(TapedChannel::new(up, Way::Up));
     let mut down = Wire::new(TapedChannel::new(down, Way::Down));
-    let mut ve = VirtualEnvironment::new(&cfg.ve_settings(), Nanos::ZERO)
-        .map_err(|e| invalid("virtual_point", e))?;
     let mut rig = FlightRig::new(&cfg.flight(), start, seed)?;
+    if cfg.run.record_cores {
+        rig.record_core();
+    }
     let clearance = |p: &Vector3<f64>| clearance(&cfg, p);
 
     let master_dt = Nanos::from_secs(dt);
@@ -368,6 +368,9 @@ pub(super) fn run(
             };
             down.deliver(&mut deck, t, &mut inputs.feedback)?;
             let out = master.tick(now, &inputs);
+            if let Some((m, _)) = &mut tapes {
+                m.record::<Master>(now, &inputs, &out);
+            }
             tau = out.tau;
             // (4.39) and Th. 4.2 i) at the tick, where PSPM's books end at
             // the reading `q` (its pending term included).
@@ -402,6 +405,9 @@ pub(super) fn run(
             };
             up.deliver(&mut deck, t, &mut inputs.packets)?;
             let out = ve.tick(now, &inputs);
+            if let Some((_, v)) = &mut tapes {
+                v.record::<VirtualEnvironment>(now, &inputs, &out);
+            }
             ve_state = out.state;
             desired = Some(ve_state.desired_at(now));
             let y = ve_state.feedback;
@@ -523,6 +529,10 @@ pub(super) fn run(
     };
     let mut outcome = report(v.name, v.description, seed, &cfg, trace, &tally);
     outcome.tape = deck.finish(steps)?;
+    if let Some((m, v)) = tapes {
+        outcome.cores = vec![m, v];
+        outcome.cores.extend(rig.take_core_tape());
+    }
     Ok(outcome)
 }
 
@@ -559,6 +569,38 @@ pub struct Tally {
     pub master_to_slave: PacketCounts,
     /// Slave → master packets.
     pub slave_to_master: PacketCounts,
+}
+
+/// The master and virtual-environment cores of a run at its start, the
+/// device at `q0`.
+fn build_cores(
+    cfg: &Config,
+    q0: Vector3<f64>,
+) -> Result<(Master, VirtualEnvironment), ScenarioError> {
+    let master = Master::new(
+        cfg.master,
+        q0,
+        cfg.watchdog,
+        Nanos::from_secs(cfg.link.master_to_slave.send_period),
+        cfg.master.force_limit,
+        Nanos::ZERO,
+    )
+    .map_err(|e| invalid("master", e))?;
+    let ve = VirtualEnvironment::new(&cfg.ve_settings(), Nanos::ZERO)
+        .map_err(|e| invalid("virtual_point", e))?;
+    Ok((master, ve))
+}
+
+/// Fresh master, virtual-environment and flight cores for the run whose
+/// whole configuration is `config` (a recording's), as [`run`] builds
+/// them: what a replay of the run's core recordings feeds.
+pub fn cores(config: &str) -> Result<(Master, VirtualEnvironment, Flight), ScenarioError> {
+    let cfg = load_config(config, None)?;
+    let q0 = Phantom::new(cfg.phantom)
+        .map_err(|e| invalid("phantom", e))?
+        .q();
+    let (m, v) = build_cores(&cfg, q0)?;
+    Ok((m, v, FlightRig::core(&cfg.flight())?))
 }
 
 /// Load the scenario's `default` TOML with the user's `overrides` merged
