@@ -52,7 +52,7 @@ def protobuf_times(v, key=None):
 types = {"foxglove.FrameTransforms": FrameTransforms, "foxglove.SceneUpdate": SceneUpdate}
 counts = {}
 for schema, channel, message in make_reader(open(sys.argv[1], "rb")).iter_messages():
-    if schema.name in types:
+    if schema is not None and schema.name in types:
         d = protobuf_times(json.loads(message.data))
         try:
             json_format.ParseDict(d, types[schema.name](), ignore_unknown_fields=False)
