@@ -861,7 +861,7 @@ fn force_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, eta: f64) {
     // push still carry the transient (seen: a 3 s run's 20 free-flight
     // samples average 0.21 against the full run's 0.065 over 437), so a
     // mean over fewer samples than these is reported, not checked. Full
-    // runs have 402-485 free-flight and 33-60 contact samples at seeds
+    // runs have 402-484 free-flight and 33-60 contact samples at seeds
     // 1-10, uav_link_loss about 235 free-flight.
     const MIN_FREE_SAMPLES: usize = 100;
     const MIN_CONTACT_SAMPLES: usize = 25;
