@@ -20,7 +20,7 @@ use serialport::{SerialPort, TTYPort};
 
 use crate::testutil::read_pty;
 
-use super::{
+use super::codec::{
     CtrlInput, FLIGHTMODE_EMERGENCY, FLIGHTMODE_SERIAL_ACTIVE, LlStatus, PD_LL_STATUS, encode_frame,
 };
 

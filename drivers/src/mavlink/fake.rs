@@ -32,7 +32,7 @@ use mavlink::dialects::common::{
     SET_ATTITUDE_TARGET_DATA,
 };
 
-use super::{
+use super::codec::{
     ARDUCOPTER_MODE_LAND, ARDUCOPTER_MODE_LOITER, Autopilot, FORCE_DISARM_MAGIC,
     PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_LAND, encode, parse_datagram,
 };

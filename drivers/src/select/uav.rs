@@ -16,7 +16,9 @@ use crate::traits::{Uav, UavCommand, UavLimits, UavStatus};
 #[cfg(feature = "asctec")]
 use crate::asctec::{Asctec, AsctecError, Scaling};
 #[cfg(feature = "mavlink")]
-use crate::mavlink::{Autopilot, Mavlink, MavlinkConfig, MavlinkError};
+use crate::mavlink::codec::Autopilot;
+#[cfg(feature = "mavlink")]
+use crate::mavlink::{Mavlink, MavlinkConfig, MavlinkError};
 
 const DEVICE: &str = "UAV";
 

@@ -1,105 +1,10 @@
-use super::fake::FakeVehicle;
 use super::*;
-use crate::testutil::SplitMix;
+use crate::mavlink::codec::tests::sys_status;
+use crate::mavlink::codec::{ARDUCOPTER_MODE_GUIDED, ARDUCOPTER_MODE_LAND};
+use crate::mavlink::fake::FakeVehicle;
 use crate::testutil::{UAV_DT, UavLockstep, UavStep, wait};
-use mavlink::dialects::common::{MavSysStatusSensor, SYS_STATUS_DATA};
 use nalgebra::Vector3;
 use std::time::{Duration, Instant};
-
-fn hdr(sys: u8, seq: u8) -> MavHeader {
-    MavHeader {
-        system_id: u32::from(sys),
-        component_id: 1,
-        sequence: seq,
-    }
-}
-
-fn heartbeat(armed: bool, custom_mode: u32, state: MavState) -> MavMessage {
-    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode,
-        mavtype: MavType::MAV_TYPE_QUADROTOR,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
-        base_mode: if armed {
-            MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED | MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        } else {
-            MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        },
-        system_status: state,
-        mavlink_version: 3,
-    })
-}
-
-fn sys_status(mv: u16) -> MavMessage {
-    MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-        onboard_control_sensors_present: MavSysStatusSensor::empty(),
-        onboard_control_sensors_enabled: MavSysStatusSensor::empty(),
-        onboard_control_sensors_health: MavSysStatusSensor::empty(),
-        voltage_battery: mv,
-        battery_remaining: -1,
-        ..SYS_STATUS_DATA::DEFAULT
-    })
-}
-
-#[test]
-fn round_trip_and_setpoint_fields() {
-    let cmd = UavCommand {
-        thrust: 15.0,
-        rates: Vector3::new(0.5, -0.25, 1.0),
-    };
-    let msg = attitude_target(1, 1, 1234, &cmd, 30.0);
-    let bytes = encode(hdr(255, 7), &msg);
-    let mut got = Vec::new();
-    assert_eq!(parse_datagram(&bytes, |h, m| got.push((h, m))), Ok(1));
-    assert_eq!(got[0].0.sequence, 7);
-    let MavMessage::SET_ATTITUDE_TARGET(s) = &got[0].1 else {
-        panic!("{:?}", got[0].1)
-    };
-    assert_eq!(s.type_mask.bits(), 128);
-    assert_eq!((s.thrust, s.time_boot_ms), (0.5, 1234));
-    assert_eq!(
-        (s.body_roll_rate, s.body_pitch_rate, s.body_yaw_rate),
-        (0.5, -0.25, 1.0)
-    );
-    // Two messages in one datagram, garbage between them.
-    let mut two = bytes.clone();
-    two.extend_from_slice(b"\xfd\x00junk");
-    two.extend_from_slice(&encode(hdr(1, 0), &sys_status(12_000)));
-    assert_eq!(parse_datagram(&two, |_, _| {}), Ok(2));
-    assert_eq!(
-        parse_datagram(b"hello", |_, _| {}),
-        Err(ParseError::NoMessage)
-    );
-    let mut bad = bytes;
-    let last = bad.len() - 1;
-    bad[last] ^= 0xff; // CRC broken
-    assert_eq!(parse_datagram(&bad, |_, _| {}), Err(ParseError::NoMessage));
-    assert!(Autopilot::Px4.is_offboard(6 << 16));
-    assert!(!Autopilot::Px4.is_offboard(3 << 16));
-}
-
-#[test]
-fn parser_never_panics_on_random_bytes() {
-    let mut rng = SplitMix(0x4d41_564c);
-    let good = encode(
-        hdr(1, 3),
-        &heartbeat(true, 6 << 16, MavState::MAV_STATE_ACTIVE),
-    );
-    for _ in 0..4000 {
-        let len = rng.below(300) as usize;
-        let mut bytes = rng.bytes(len, b"\xfd\xfe\x00\x01\x09");
-        match rng.below(3) {
-            0 => bytes.extend_from_slice(&good),
-            1 => {
-                let mut m = good.clone();
-                let i = rng.below(m.len() as u64) as usize;
-                m[i] ^= (rng.next_u64() as u8) | 1;
-                bytes.extend_from_slice(&m);
-            }
-            _ => {}
-        }
-        let _ = parse_datagram(&bytes, |_, _| {});
-    }
-}
 
 const DT: f64 = UAV_DT;
 
