@@ -62,7 +62,8 @@ impl<T: ErrorType + ?Sized> ErrorType for &mut T {
 /// `From<TransitionError>` and `From<Invalid>` for a driver error enum with
 /// the variants `Transition(TransitionError)` and `Invalid(Invalid)`, which
 /// every driver has (a refused lifecycle step, a reading that failed
-/// validation).
+/// validation). Unused in the traits-only build (no backend feature).
+#[allow(unused_macros)]
 macro_rules! lifecycle_and_validation_errors {
     ($error:ty) => {
         impl From<$crate::lifecycle::TransitionError> for $error {
@@ -78,4 +79,5 @@ macro_rules! lifecycle_and_validation_errors {
         }
     };
 }
+#[allow(unused_imports)]
 pub(crate) use lifecycle_and_validation_errors;
