@@ -1,9 +1,11 @@
-//! teleop-drivers: the traits through which every loop talks to a device,
-//! simulated backends (features `sim` and `hil`, the default: in-process
-//! in lockstep, or through the plant's iceoryx2 topics in real time), real
-//! protocol drivers behind cargo features (`maxbotix`, `vicon`, `asctec`,
-//! `mavlink`, `openhaptics`, `pioneer`; `real` = all of them), and the
-//! choice of backend per device from the run's TOML ([`select`], feature
+//! teleop-drivers: the traits through which every loop talks to a device
+//! (the only part built by default: no features), simulated backends
+//! (features `sim` and `hil`: in-process in lockstep, or through the
+//! plant's iceoryx2 topics in real time), real protocol drivers behind
+//! cargo features (`maxbotix`, `vicon`, `asctec`, `mavlink`,
+//! `openhaptics`, `pioneer`; `real` = all of them), each with its
+//! protocol's codec in a module of its own (`asctec::codec`, ...), and the
+//! choice of backend per device from the run's TOML (`select`, feature
 //! `hil`).
 //!
 //! The traits follow embedded-hal: each device has an associated error
