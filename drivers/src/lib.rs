@@ -32,6 +32,8 @@ pub mod sim;
 
 #[cfg(feature = "asctec")]
 pub mod asctec;
+#[cfg(any(feature = "asctec", feature = "pioneer"))]
+mod frame_sync;
 #[cfg(feature = "mavlink")]
 pub mod mavlink;
 #[cfg(feature = "maxbotix")]

@@ -7,6 +7,8 @@
 
 use core::fmt;
 
+use crate::frame_sync::SyncBuffer;
+
 /// Start of a vehicle frame.
 pub const START: &[u8; 3] = b">*>";
 /// End of a vehicle frame.
@@ -228,86 +230,59 @@ impl Frame {
 /// Splits a byte stream into frames. After a bad frame it rescans from
 /// the byte after the bad start, so a real start inside a corrupted frame
 /// is not lost. Fixed buffer, no allocation, never panics.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Framer {
-    buf: [u8; 2 * (MAX_PAYLOAD + OVERHEAD)],
-    len: usize,
-}
-
-impl Default for Framer {
-    fn default() -> Self {
-        Self::new()
-    }
+    buf: SyncBuffer<{ 2 * (MAX_PAYLOAD + OVERHEAD) }>,
 }
 
 impl Framer {
     /// An empty framer.
     pub fn new() -> Self {
-        Self {
-            buf: [0; 2 * (MAX_PAYLOAD + OVERHEAD)],
-            len: 0,
-        }
+        Self::default()
     }
 
     /// Append bytes; returns how many were taken (stop and call
     /// [`Framer::next_frame`] until it returns `None` when fewer).
     pub fn feed(&mut self, bytes: &[u8]) -> usize {
-        let n = bytes.len().min(self.buf.len() - self.len);
-        self.buf[self.len..self.len + n].copy_from_slice(&bytes[..n]);
-        self.len += n;
-        n
-    }
-
-    fn drop_front(&mut self, n: usize) {
-        let n = n.min(self.len);
-        self.buf.copy_within(n..self.len, 0);
-        self.len -= n;
+        self.buf.feed(bytes)
     }
 
     /// The next frame or framing error in what has been fed, if any.
     pub fn next_frame(&mut self) -> Option<Result<Frame, FrameError>> {
         // Align on a start string (keep a partial one at the end).
-        let data = &self.buf[..self.len];
-        let start = (0..data.len())
-            .find(|&i| {
-                let tail = &data[i..];
-                let k = tail.len().min(3);
-                tail[..k] == START[..k]
-            })
-            .unwrap_or(data.len());
-        self.drop_front(start);
-        if self.len < 6 {
+        if self.buf.align(START) < 6 {
             return None;
         }
-        let plen = usize::from(u16::from_le_bytes([self.buf[3], self.buf[4]]));
+        let data = self.buf.bytes();
+        let plen = usize::from(u16::from_le_bytes([data[3], data[4]]));
         if plen > MAX_PAYLOAD {
-            self.drop_front(1);
+            self.buf.drop_front(1);
             return Some(Err(FrameError::BadLength));
         }
         let total = plen + OVERHEAD;
-        if self.len < total {
+        if data.len() < total {
             return None;
         }
-        let payload = &self.buf[6..6 + plen];
-        let crc = u16::from_le_bytes([self.buf[6 + plen], self.buf[7 + plen]]);
+        let payload = &data[6..6 + plen];
+        let crc = u16::from_le_bytes([data[6 + plen], data[7 + plen]]);
         let err = if crc != crc16(payload) {
             Some(FrameError::BadCrc)
-        } else if &self.buf[8 + plen..11 + plen] != STOP {
+        } else if &data[8 + plen..11 + plen] != STOP {
             Some(FrameError::BadStop)
         } else {
             None
         };
         if let Some(e) = err {
-            self.drop_front(1);
+            self.buf.drop_front(1);
             return Some(Err(e));
         }
         let mut frame = Frame {
-            descriptor: self.buf[5],
+            descriptor: data[5],
             len: plen,
             payload: [0; MAX_PAYLOAD],
         };
         frame.payload[..plen].copy_from_slice(payload);
-        self.drop_front(total);
+        self.buf.drop_front(total);
         Some(Ok(frame))
     }
 }

@@ -15,6 +15,8 @@
 
 use core::fmt;
 
+use crate::frame_sync::SyncBuffer;
+
 /// The two header bytes of every packet, both directions.
 pub const HEADER: [u8; 2] = [0xFA, 0xFB];
 /// Smallest byte count: one data byte and the checksum.
@@ -186,80 +188,53 @@ impl fmt::Display for FrameError {
 /// truncated packet at the end of the stream waits for more bytes (the
 /// next packet then either completes it, and fails its checksum, or
 /// follows it). Fixed buffer, no allocation, never panics.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Framer {
-    buf: [u8; 2 * MAX_PACKET],
-    len: usize,
-}
-
-impl Default for Framer {
-    fn default() -> Self {
-        Self::new()
-    }
+    buf: SyncBuffer<{ 2 * MAX_PACKET }>,
 }
 
 impl Framer {
     /// An empty framer.
     pub fn new() -> Self {
-        Self {
-            buf: [0; 2 * MAX_PACKET],
-            len: 0,
-        }
+        Self::default()
     }
 
     /// Append bytes; returns how many were taken. When fewer than given,
     /// call [`Framer::next_packet`] until `None`, then feed the rest.
     pub fn feed(&mut self, bytes: &[u8]) -> usize {
-        let n = bytes.len().min(self.buf.len() - self.len);
-        self.buf[self.len..self.len + n].copy_from_slice(&bytes[..n]);
-        self.len += n;
-        n
+        self.buf.feed(bytes)
     }
 
     /// Bytes held waiting for the rest of a packet.
     pub fn pending(&self) -> usize {
-        self.len
-    }
-
-    fn drop_front(&mut self, n: usize) {
-        let n = n.min(self.len);
-        self.buf.copy_within(n..self.len, 0);
-        self.len -= n;
+        self.buf.len()
     }
 
     /// The next packet or framing error in what has been fed, if any.
     pub fn next_packet(&mut self) -> Option<Result<Packet, FrameError>> {
         // Align on a header (keep a lone 0xFA at the very end).
-        let data = &self.buf[..self.len];
-        let start = (0..data.len())
-            .find(|&i| {
-                let tail = &data[i..];
-                let k = tail.len().min(2);
-                tail[..k] == HEADER[..k]
-            })
-            .unwrap_or(data.len());
-        self.drop_front(start);
-        if self.len < 3 {
+        if self.buf.align(&HEADER) < 3 {
             return None;
         }
-        let count = self.buf[2];
+        let held = self.buf.bytes();
+        let count = held[2];
         if !(MIN_COUNT..=MAX_COUNT).contains(&count) {
-            self.drop_front(1);
+            self.buf.drop_front(1);
             return Some(Err(FrameError::BadCount(count)));
         }
         let total = 3 + usize::from(count);
-        if self.len < total {
+        if held.len() < total {
             return None;
         }
-        let data = &self.buf[3..total - 2];
-        let sent = u16::from_be_bytes([self.buf[total - 2], self.buf[total - 1]]);
+        let data = &held[3..total - 2];
+        let sent = u16::from_be_bytes([held[total - 2], held[total - 1]]);
         if sent != checksum(data) {
-            self.drop_front(1);
+            self.buf.drop_front(1);
             return Some(Err(FrameError::BadChecksum));
         }
         let mut wire = [0u8; MAX_PACKET];
-        wire[..total].copy_from_slice(&self.buf[..total]);
-        self.drop_front(total);
+        wire[..total].copy_from_slice(&held[..total]);
+        self.buf.drop_front(total);
         Some(Ok(Packet { len: total, wire }))
     }
 }
