@@ -32,6 +32,7 @@ mod uav;
 mod vp;
 mod vp_inputs;
 mod wake;
+mod wmr;
 
 pub use diag::{LoopDiag, LoopName};
 pub use error::{OpenError, ReceiveError, SendError};
@@ -49,6 +50,10 @@ pub use uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};
 pub use vp::VpState;
 pub use vp_inputs::{VP_MAX_PACKETS, VpInputs};
 pub use wake::{Wake, WakeListener};
+pub use wmr::{
+    WmrCommandSample, WmrMasterBooks, WmrOdometry, WmrPacketSample, WmrSlaveBooks, WmrSonarSample,
+    WmrTruth,
+};
 
 /// True when every entry of a payload field is finite: the first check on
 /// any value read from a topic (a bad one sends the reader to its safe

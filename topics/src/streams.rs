@@ -19,6 +19,10 @@ use crate::topic::{Settings, Topic};
 use crate::uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};
 use crate::vp::VpState;
 use crate::vp_inputs::VpInputs;
+use crate::wmr::{
+    WmrCommandSample, WmrMasterBooks, WmrOdometry, WmrPacketSample, WmrSlaveBooks, WmrSonarSample,
+    WmrTruth,
+};
 
 /// A 1 kHz state stream read newest-only by a loop and the recorder: a
 /// late joiner gets the newest sample at once.
@@ -131,3 +135,31 @@ pub const DIAG_LOOPS: Topic<LoopDiag> = Topic::new(
         max_subscribers: 4,
     },
 );
+
+/// `wmr/odometry`: plant (or the robot's driver) → WMR slave, 500 Hz,
+/// newest only.
+pub const WMR_ODOMETRY: Topic<WmrOdometry> = Topic::new("wmr/odometry", STATE);
+/// `wmr/cmd`: WMR slave → base, 500 Hz, no history (a restarted base
+/// never acts on an old command).
+pub const WMR_CMD: Topic<WmrCommandSample> = Topic::new("wmr/cmd", COMMAND);
+/// `wmr/sonar`: the sonar ring → WMR slave at the sensors' rate (20 Hz);
+/// every reading reaches the slave (a buffer of 8 is 0.4 s), none from
+/// before a restart.
+pub const WMR_SONAR: Topic<WmrSonarSample> = Topic::new(
+    "wmr/sonar",
+    Settings {
+        buffer: 8,
+        ..COMMAND
+    },
+);
+/// `wmr/truth`: the plant's ground truth → recorder, 1 kHz, every sample
+/// (the recorder pairs each master book with the step it read).
+pub const WMR_TRUTH: Topic<WmrTruth> = Topic::new("wmr/truth", REPLAYED);
+/// `wmr/to_slave`: the WMR master's packets as sent, before the network.
+pub const WMR_TO_SLAVE: Topic<WmrPacketSample> = Topic::new("wmr/to_slave", PACKETS);
+/// `wmr/to_master`: the WMR slave's packets as sent, before the network.
+pub const WMR_TO_MASTER: Topic<WmrPacketSample> = Topic::new("wmr/to_master", PACKETS);
+/// `wmr/master`: the WMR master's books → recorder, 1 kHz, every sample.
+pub const WMR_MASTER: Topic<WmrMasterBooks> = Topic::new("wmr/master", REPLAYED);
+/// `wmr/slave`: the WMR slave's books → recorder, 500 Hz, every sample.
+pub const WMR_SLAVE: Topic<WmrSlaveBooks> = Topic::new("wmr/slave", REPLAYED);

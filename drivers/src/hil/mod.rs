@@ -5,6 +5,8 @@
 //! - [`HapticOverTopics`]: reads `haptic/state`, writes `haptic/force`.
 //! - [`UavOverTopics`]: writes `uav/cmd`, reads `uav/truth` for its status.
 //! - [`MocapOverTopics`]: reads every frame of `uav/mocap`, in order.
+//! - [`BaseOverTopics`]: writes `wmr/cmd`, reads `wmr/odometry`.
+//! - [`RangesOverTopics`]: reads every reading of `wmr/sonar`.
 //!
 //! Each constructor takes the role's [`Node`](teleop_topics::Node) and its
 //! settings and opens its ports at once (an error names the topic). The
@@ -18,12 +20,16 @@
 //! refused: until a newer sample arrives, reads repeat its error instead of
 //! falling back on an older sample.
 
+mod base;
 mod haptic;
 mod mocap;
+mod ranges;
 mod uav;
 
+pub use base::{BaseOverTopics, HilBaseConfig};
 pub use haptic::{HapticOverTopics, HilHapticConfig};
 pub use mocap::{HilMocapConfig, MocapOverTopics};
+pub use ranges::{HilRangesConfig, RangesOverTopics, SONARS};
 pub use uav::{HilUavConfig, UavOverTopics};
 
 use core::fmt;
