@@ -6,7 +6,7 @@
 
 pub mod driver;
 pub mod robot;
-mod teleop;
+pub mod teleop;
 
 use super::{Outcome, Progress, ScenarioError, ScenarioInfo};
 

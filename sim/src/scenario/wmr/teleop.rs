@@ -75,25 +75,33 @@ impl Numbered for SlaveToMaster {
 /// `[loops]`: servo periods \[s\] (§5.1: 1 ms haptic, 2 ms WMR).
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Loops {
-    master: f64,
-    slave: f64,
+pub struct Loops {
+    /// The haptic master's (and the device plant's) period \[s\].
+    pub master: f64,
+    /// The WMR slave's (and the robot plant's) period \[s\].
+    pub slave: f64,
 }
 
 /// `[start]`: the WMR's initial pose (at rest).
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Start {
-    x: f64,
-    y: f64,
-    phi: f64,
+pub struct Start {
+    /// \[m\]
+    pub x: f64,
+    /// \[m\]
+    pub y: f64,
+    /// \[rad\]
+    pub phi: f64,
 }
 
+/// `[link]`: the channel model of each direction (§5.1).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Link {
-    master_to_slave: ChannelParams,
-    slave_to_master: ChannelParams,
+pub struct Link {
+    /// `q(k)` packets.
+    pub master_to_slave: ChannelParams,
+    /// Feedback packets.
+    pub slave_to_master: ChannelParams,
 }
 
 /// A time window `[from, to)` \[s\].
@@ -218,11 +226,12 @@ struct Corner {
 }
 
 /// `[checks]`.
+/// `[checks]`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Checks {
+pub struct Checks {
     /// Slack on every passivity and storage inequality \[J\].
-    passivity_tolerance: f64,
+    pub passivity_tolerance: f64,
     /// Quasi-static sample: `|q̇ᵢ|` below this \[m/s\].
     max_qdot: f64,
     /// Quasi-static sample: `|ν̇|` \[m/s²\], `|ω̇|` \[rad/s²\] below this.
@@ -260,44 +269,78 @@ struct Checks {
     route: bool,
 }
 
+/// A WMR scenario's configuration (`scenarios/wmr_*.toml`): the same
+/// file runs in `teleop sim` and `teleop run`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Config {
-    run: RunConfig,
-    mode: WmrMode,
-    loops: Loops,
-    start: Start,
-    scaling: WmrScaling,
-    master: WmrMasterParams,
-    slave: WmrSlaveParams,
-    joystick: JoystickParams,
+pub struct Config {
+    /// `[run]`: duration and trace period.
+    pub run: RunConfig,
+    /// The tele-driving mode (ch. 3: dynamic/kinematic, heading/rate).
+    pub mode: WmrMode,
+    /// `[loops]`: the servo periods.
+    pub loops: Loops,
+    /// `[start]`: the robot's initial pose.
+    pub start: Start,
+    /// `[scaling]`: η₁, η₂, ρ, ρ_s.
+    pub scaling: WmrScaling,
+    /// `[master]`: the master law and its PSPMs.
+    pub master: WmrMasterParams,
+    /// `[slave]`: the slave law and its PSPM.
+    pub slave: WmrSlaveParams,
+    /// `[joystick]`: the 2-DOF device (3.5).
+    pub joystick: JoystickParams,
     #[serde(default)]
-    wmr_dynamic: WmrDynamicParams,
+    /// `[wmr_dynamic]`: the dynamic robot (3.3).
+    pub wmr_dynamic: WmrDynamicParams,
     #[serde(default)]
-    wmr_kinematic: WmrKinematicParams,
-    operator: OperatorSpec<2>,
-    driver: Option<DriverParams>,
-    random_operator: Option<RandomOperator>,
-    link: Link,
+    /// `[wmr_kinematic]`: the kinematic robot (3.4).
+    pub wmr_kinematic: WmrKinematicParams,
+    /// `[operator]`: the scripted hand.
+    pub operator: OperatorSpec<2>,
+    /// `[driver]`: the waypoint driver (takes precedence over `[operator]`).
+    pub driver: Option<DriverParams>,
+    /// `[random_operator]`: a seeded random hand (takes precedence).
+    pub random_operator: Option<RandomOperator>,
+    /// `[link]`: the channel model.
+    pub link: Link,
     #[serde(default)]
-    world: WorldDesc,
+    /// `[world]`: walls, boxes, pillars.
+    pub world: WorldDesc,
     #[serde(default)]
-    sonar: RangefinderParams,
+    /// `[sonar]`: the three forward sonars.
+    pub sonar: RangefinderParams,
     #[serde(default)]
-    obstacle_force: ObstacleForceParams,
+    /// `[obstacle_force]`: the potential field δ from the ranges.
+    pub obstacle_force: ObstacleForceParams,
     #[serde(default)]
-    wall_contact: WallContactParams,
-    checks: Checks,
+    /// `[wall_contact]`: the physical bumper.
+    pub wall_contact: WallContactParams,
+    /// `[checks]`: what the run must show.
+    pub checks: Checks,
+}
+
+impl Config {
+    /// `default` (a scenario's TOML) with `overrides` merged over it,
+    /// checked as `teleop sim` checks it.
+    pub fn load(default: &str, overrides: Option<&str>) -> Result<Self, ScenarioError> {
+        let cfg: Config = config::load(default, overrides)?;
+        cfg.run.validate()?;
+        Ok(cfg)
+    }
 }
 
 /// The operator of a run.
-enum Hand {
+pub enum Hand {
+    /// A scripted or seeded random hand.
     Scripted(Operator<2>),
+    /// The waypoint driver, closed on the robot's pose.
     Driver(Driver),
 }
 
 impl Hand {
-    fn force(
+    /// The hand's force on the device at `t` \[s of the run\].
+    pub fn force(
         &mut self,
         t: f64,
         robot: &WmrState,
@@ -309,9 +352,19 @@ impl Hand {
             Hand::Driver(d) => d.force(t, robot, q, qd),
         }
     }
+
+    /// When the driver finished its route: `None` for a scripted hand,
+    /// `Some(None)` while the driver is on its way.
+    pub fn route_finished_at(&self) -> Option<Option<f64>> {
+        match self {
+            Hand::Scripted(_) => None,
+            Hand::Driver(d) => Some(d.finished_at()),
+        }
+    }
 }
 
-const COLUMNS: &[(&str, &str)] = &[
+/// The trace's columns (name, unit), the same in sim and rt.
+pub const COLUMNS: &[(&str, &str)] = &[
     ("t", "s"),
     ("q1", "m"),
     ("q2", "m"),
@@ -345,12 +398,49 @@ const COLUMNS: &[(&str, &str)] = &[
     ("nu_set", "m/s"),
 ];
 
-/// Worst margins of a run.
-struct Margins {
-    port1: f64,
-    port2: f64,
-    storage1: f64,
-    storage2: f64,
+/// Worst margins of a run \[master J\].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Margins {
+    /// The `q₁` port bound.
+    pub port1: f64,
+    /// The `q₂` port bound or the scaled two-port bound.
+    pub port2: f64,
+    /// The storage form, first axis.
+    pub storage1: f64,
+    /// The storage form, second axis (heading modes: with the slave's).
+    pub storage2: f64,
+}
+
+impl Margins {
+    /// Nothing seen yet.
+    pub const NONE: Margins = Margins {
+        port1: f64::INFINITY,
+        port2: f64::INFINITY,
+        storage1: f64::INFINITY,
+        storage2: f64::INFINITY,
+    };
+}
+
+/// What a run's books and tallies add up to, for [`checks`]: the same
+/// figures whether the lockstep loop or the real-time recorder kept them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Books {
+    /// The worst margins.
+    pub margins: Margins,
+    /// Receptions modulated by the `c₁`, `c₂` and `u_ω` PSPMs.
+    pub modulated: [u64; 3],
+    /// Ticks whose master force the law saturated.
+    pub saturations: u64,
+    /// Energy no reservoir covered \[master J\].
+    pub deficit: f64,
+    /// Plant steps refused.
+    pub refused_steps: u64,
+    /// Closest approach of the footprint centre to an obstacle \[m\].
+    pub min_distance: f64,
+    /// The driver's route ([`Hand::route_finished_at`]).
+    pub route_finished_at: Option<Option<f64>>,
+    /// Largest `|qᵢ|` per axis \[m\].
+    pub max_q: [f64; 2],
 }
 
 /// The lockstep run: the exogenous inputs (operator, network fates, sonar
@@ -365,8 +455,7 @@ pub(super) fn run(
     progress: Progress<'_>,
     tape: Option<&Tape>,
 ) -> Result<Outcome, ScenarioError> {
-    let cfg: Config = config::load(default, overrides)?;
-    cfg.run.validate()?;
+    let cfg = Config::load(default, overrides)?;
     let mode = cfg.mode;
     let dt = cfg.loops.master;
     let mut deck = tape.map_or_else(|| Deck::record(dt), Deck::play);
@@ -430,12 +519,7 @@ pub(super) fn run(
     let (mut up_counts, mut down_counts) = (PacketCounts::default(), PacketCounts::default());
     let mut work = [0.0; 2];
     let mut env_work = 0.0;
-    let mut m = Margins {
-        port1: f64::INFINITY,
-        port2: f64::INFINITY,
-        storage1: f64::INFINITY,
-        storage2: f64::INFINITY,
-    };
+    let mut m = Margins::NONE;
     let (mut port1, mut port2, mut storage_now) = (0.0, 0.0, 0.0);
     let mut min_distance = f64::INFINITY;
     let mut force = Vector2::zeros();
@@ -658,6 +742,59 @@ pub(super) fn run(
         duration: cfg.run.duration,
         ..Default::default()
     };
+    let ps = master.pspm();
+    let w = sc.two_port_weight();
+    let books = Books {
+        margins: m,
+        modulated: [
+            ps[0].stats().modulated,
+            ps[1].stats().modulated,
+            slave.heading_pspm_stats().map_or(0, |s| s.modulated),
+        ],
+        saturations: master.stats().saturations,
+        // Energy no reservoir covered, in master joules (the slave's `u_ω`
+        // PSPM counts in its own units: `/ρρ_s` as in the two-port margin).
+        deficit: ps[0].stats().deficit
+            + ps[1].stats().deficit
+            + slave.heading_pspm_stats().map_or(0.0, |s| s.deficit) / w,
+        refused_steps: invalid_plant,
+        min_distance,
+        route_finished_at: hand.route_finished_at(),
+        max_q,
+    };
+    checks(&mut summary, &cfg, &books, &trace);
+    let [up_link, down_link] = deck.links([
+        LinkSummary::of(up.channel()),
+        LinkSummary::of(down.channel()),
+    ]);
+    up_counts.lost = up_link.lost;
+    down_counts.lost = down_link.lost;
+    let ms = |s: LinkSummary| s.fresh_separation.unwrap_or(f64::NAN) * 1e3;
+    summary.figure("packet_interval_at_wmr_ms", ms(up_link));
+    summary.figure("packet_interval_at_master_ms", ms(down_link));
+    summary.packets.insert("master_to_slave".into(), up_counts);
+    summary
+        .packets
+        .insert("slave_to_master".into(), down_counts);
+
+    let figures = figures(name, &cfg, mode);
+    Ok(Outcome {
+        trace,
+        summary,
+        figures,
+        tape: deck.finish(steps)?,
+    })
+}
+
+/// The checks of a WMR run from its books and its trace: the port and
+/// storage bounds of Th. 3.1-3.4 ((3.12), (3.14), (3.19), (3.39)-(3.42)),
+/// Algorithm 1's deficit (2.4), PSPM's modulations, the clearance, the
+/// route, the device travel, and the trace's checks. `teleop sim` and
+/// `teleop run` call this one function.
+#[allow(clippy::too_many_lines)]
+pub fn checks(summary: &mut Summary, cfg: &Config, books: &Books, trace: &Trace) {
+    let mode = cfg.mode;
+    let pspm_on = cfg.master.use_pspm;
     let tol = cfg.checks.passivity_tolerance;
     let heading = mode.steers_heading();
     let (claim1, claim2, claim_s) = match mode {
@@ -682,6 +819,7 @@ pub(super) fn run(
             "(3.39) per master axis (storage form)",
         ),
     };
+    let m = &books.margins;
     let storage_min = m.storage1.min(m.storage2);
     if pspm_on {
         let theory = |c: &str| format!("{c} [bound: theory ≥ 0, less the round-off slack]");
@@ -705,18 +843,14 @@ pub(super) fn run(
     summary.figure("storage1_margin_J", m.storage1);
     summary.figure("storage2_margin_J", m.storage2);
     summary.figure("passivity_margin_J", m.port1.min(m.port2));
-    let ps = master.pspm();
-    let modulated_master = ps[0].stats().modulated + ps[1].stats().modulated;
-    let modulated_slave = slave.heading_pspm_stats().map_or(0, |s| s.modulated);
-    summary.figure("pspm_modulated_c1", ps[0].stats().modulated as f64);
-    summary.figure("pspm_modulated_c2", ps[1].stats().modulated as f64);
+    let [c1, c2, u_omega] = books.modulated;
+    let modulated_master = c1 + c2;
+    let modulated_slave = u_omega;
+    summary.figure("pspm_modulated_c1", c1 as f64);
+    summary.figure("pspm_modulated_c2", c2 as f64);
     summary.figure("pspm_modulated_u_omega", modulated_slave as f64);
-    summary.figure("master_saturations", master.stats().saturations as f64);
-    // Energy no reservoir covered, in master joules (the slave's `u_ω`
-    // PSPM counts in its own units: `/ρρ_s` as in the two-port margin).
-    let deficit = ps[0].stats().deficit
-        + ps[1].stats().deficit
-        + slave.heading_pspm_stats().map_or(0.0, |s| s.deficit) / w;
+    summary.figure("master_saturations", books.saturations as f64);
+    let deficit = books.deficit;
     if pspm_on {
         summary.at_most(
             "pspm_deficit_J",
@@ -728,7 +862,7 @@ pub(super) fn run(
     } else {
         summary.figure("pspm_deficit_J", deficit);
     }
-    summary.figure("plant_refused_steps", invalid_plant as f64);
+    summary.figure("plant_refused_steps", books.refused_steps as f64);
     if let Some(min) = cfg.checks.min_modulated {
         summary.at_least(
             "pspm_modulated_receptions",
@@ -743,35 +877,22 @@ pub(super) fn run(
             (modulated_master + modulated_slave) as f64,
         );
     }
-    let [up_link, down_link] = deck.links([
-        LinkSummary::of(up.channel()),
-        LinkSummary::of(down.channel()),
-    ]);
-    up_counts.lost = up_link.lost;
-    down_counts.lost = down_link.lost;
-    let ms = |s: LinkSummary| s.fresh_separation.unwrap_or(f64::NAN) * 1e3;
-    summary.figure("packet_interval_at_wmr_ms", ms(up_link));
-    summary.figure("packet_interval_at_master_ms", ms(down_link));
-    summary.packets.insert("master_to_slave".into(), up_counts);
-    summary
-        .packets
-        .insert("slave_to_master".into(), down_counts);
     if !cfg.world.obstacles.is_empty() {
         summary.at_least(
             "min_distance_to_obstacles_m",
             "no contact: the WMR footprint never touches an obstacle \
              [bound: physical, the footprint radius]",
-            min_distance,
+            books.min_distance,
             cfg.wall_contact.radius,
         );
     }
-    if let Hand::Driver(d) = &hand {
-        summary.figure("route_finished_at_s", d.finished_at().unwrap_or(f64::NAN));
+    if let Some(finished) = books.route_finished_at {
+        summary.figure("route_finished_at_s", finished.unwrap_or(f64::NAN));
         if cfg.checks.route {
             summary.at_least(
                 "route_finished",
                 "the operator drives the whole route",
-                f64::from(u8::from(d.finished_at().is_some())),
+                f64::from(u8::from(finished.is_some())),
                 1.0,
             );
         }
@@ -781,19 +902,11 @@ pub(super) fn run(
             "device_travel_used",
             "the device stays in its workspace (the joystick's end stops hold): \
              max over ticks and axes of |qᵢ|/half-travelᵢ (physical bound 1)",
-            (max_q[0] / w[0]).max(max_q[1] / w[1]),
+            (books.max_q[0] / w[0]).max(books.max_q[1] / w[1]),
             1.0,
         );
     }
-    trace_checks(&mut summary, &trace, &cfg, heading);
-
-    let figures = figures(name, &cfg, mode);
-    Ok(Outcome {
-        trace,
-        summary,
-        figures,
-        tape: deck.finish(steps)?,
-    })
+    trace_checks(summary, trace, cfg, heading);
 }
 
 /// The checks computed from the recorded trace: stability, coordination,
@@ -1059,7 +1172,7 @@ fn trace_checks(summary: &mut Summary, trace: &Trace, cfg: &Config, heading: boo
 
 /// The operator of the run: the seeded random hand, the driver or the
 /// scripted operator, in that order of precedence.
-fn hand_for(cfg: &Config, seed: u64) -> Result<Hand, ScenarioError> {
+pub fn hand_for(cfg: &Config, seed: u64) -> Result<Hand, ScenarioError> {
     if let Some(r) = cfg.random_operator {
         let hand = match &cfg.operator {
             OperatorSpec::Hand { hand, .. } => *hand,
@@ -1133,7 +1246,7 @@ fn shapes(world: &WorldDesc) -> Vec<Shape> {
 /// The figures, laid out like the thesis's: the forward axis (q₁ with
 /// ν/η₁, f₁, E₁), the steering axis (q₂ with φ/η₂ or ω/η₂, f₂, E₂ and
 /// E_ω), the passivity margins, and the path in the plane.
-fn figures(name: &str, cfg: &Config, mode: WmrMode) -> Vec<FigureSpec> {
+pub fn figures(name: &str, cfg: &Config, mode: WmrMode) -> Vec<FigureSpec> {
     let steer = if mode.steers_heading() {
         ("steer_scaled", "φ/η₂")
     } else {
