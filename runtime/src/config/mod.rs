@@ -8,8 +8,10 @@
 
 mod faults;
 mod transport;
+mod wmr;
 
 use serde::Deserialize;
+use teleop_drivers::hil::{HilBaseConfig, HilRangesConfig};
 use teleop_drivers::select::{HapticBackend, MocapBackend, UavBackend};
 use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::{invalid, merge};
@@ -17,6 +19,7 @@ use teleop_sim::scenario::uav::teleop::{self, Config as Scenario};
 
 pub use faults::{FaultsSection, Stall};
 pub use transport::{TransportKind, TransportSection, ZenohSection};
+pub use wmr::{AnyRunConfig, DEFAULT_SCENARIO, WmrRunConfig, default_text_of, scenario_named};
 
 /// The documented real-time defaults.
 pub const RT_DEFAULT: &str = include_str!("rt.toml");
@@ -59,8 +62,11 @@ pub struct RtSection {
     pub strict: bool,
     /// Record trace, figures and summary.
     pub record: bool,
-    /// Slack of the (4.39) storage check in rt \[J\].
+    /// Slack of the (4.39) storage check in rt \[J\] (and of the WMR's
+    /// port and storage checks).
     pub storage_tolerance: f64,
+    /// The scenario this run runs (any of `teleop sim --list`).
+    pub scenario: String,
 }
 
 /// `[threads.<loop>]`: one real-time thread.
@@ -78,7 +84,8 @@ pub struct ThreadSpec {
     pub spin_tail_us: u64,
 }
 
-/// `[threads]`: the four loops of a UAV teleoperation.
+/// `[threads]`: the loops of a UAV teleoperation (plant, master,
+/// virtual_point, flight) or of a WMR one (plant, master, slave).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Threads {
@@ -86,6 +93,8 @@ pub struct Threads {
     pub plant: ThreadSpec,
     /// Haptic servo.
     pub master: ThreadSpec,
+    /// The WMR slave (500 Hz).
+    pub slave: ThreadSpec,
     /// Virtual environment.
     pub virtual_point: ThreadSpec,
     /// Backstepping and UAV command.
@@ -102,6 +111,10 @@ pub struct Backends {
     pub uav: UavBackend,
     /// The motion-capture system.
     pub mocap: MocapBackend,
+    /// The wheeled robot (the plant's, over `wmr/odometry` and `wmr/cmd`).
+    pub base: HilBaseConfig,
+    /// The WMR's sonar ring (the plant's, over `wmr/sonar`).
+    pub sonar: HilRangesConfig,
 }
 
 /// The real-time part of a run's config.
@@ -146,6 +159,25 @@ fn parse(text: &str, what: &str) -> Result<toml::Table, ConfigError> {
     toml::from_str(text).map_err(|e| ConfigError(format!("{what}: {e}")))
 }
 
+/// The rt defaults, the scenario's default and `user` merged (in that
+/// order), split into the rt part and the scenario's table.
+fn split(scenario: &str, user: Option<&str>) -> Result<(RtPart, toml::Table, String), ConfigError> {
+    let mut table = parse(RT_DEFAULT, "built-in rt default")?;
+    merge(&mut table, parse(scenario, "built-in scenario default")?);
+    if let Some(u) = user {
+        merge(&mut table, parse(u, "your file")?);
+    }
+    let merged = toml::to_string(&table).map_err(|e| ConfigError(e.to_string()))?;
+    let mut rt_table = toml::Table::new();
+    for k in RT_KEYS {
+        if let Some(v) = table.remove(k) {
+            rt_table.insert(k.to_owned(), v);
+        }
+    }
+    let rt: RtPart = typed(rt_table)?;
+    Ok((rt, table, merged))
+}
+
 fn typed<T: serde::de::DeserializeOwned>(table: toml::Table) -> Result<T, ConfigError> {
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let path = e.path().to_string();
@@ -157,22 +189,13 @@ impl RunConfig {
     /// The defaults with `user` (a whole or partial TOML file) merged over
     /// them, checked.
     pub fn load(user: Option<&str>) -> Result<Self, ConfigError> {
-        let mut table = parse(RT_DEFAULT, "built-in rt default")?;
-        merge(
-            &mut table,
-            parse(teleop::TELEOP, "built-in scenario default")?,
-        );
-        if let Some(u) = user {
-            merge(&mut table, parse(u, "your file")?);
-        }
-        let merged = toml::to_string(&table).map_err(|e| ConfigError(e.to_string()))?;
-        let mut rt_table = toml::Table::new();
-        for k in RT_KEYS {
-            if let Some(v) = table.remove(k) {
-                rt_table.insert(k.to_owned(), v);
-            }
-        }
-        let rt: RtPart = typed(rt_table)?;
+        Self::load_scenario(teleop::TELEOP, user)
+    }
+
+    /// The UAV scenario whose documented default is `scenario`, with the
+    /// rt defaults and `user` merged over it, checked.
+    pub fn load_scenario(scenario: &str, user: Option<&str>) -> Result<Self, ConfigError> {
+        let (rt, table, merged) = split(scenario, user)?;
         let mut scenario: Scenario = typed(table)?;
         scenario.run.validate()?;
         scenario.checks.storage_tolerance = rt.rt.storage_tolerance;
@@ -188,12 +211,53 @@ impl RunConfig {
     /// Every value checked before a thread starts, with its key's path.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let s = &self.scenario;
+        self.rt.validate()?;
+        for (key, p) in [
+            ("loops.master", s.loops.master),
+            ("loops.virtual_point", s.loops.virtual_point),
+            ("loops.backstepping", s.loops.backstepping),
+        ] {
+            period(key, p)?;
+        }
+        let v = |section: &str, r: Result<(), teleop_control::ParamError>| {
+            r.map_err(|e| ConfigError::from(invalid(section, e)))
+        };
+        v("master", s.master.validate())?;
+        v("phantom", s.phantom.validate())?;
+        v("watchdog", s.watchdog.validate())?;
+        v("virtual_point", s.virtual_point.validate())?;
+        v("quadrotor", s.quadrotor.validate())?;
+        v("wind", s.wind.validate())?;
+        v("mocap", s.mocap.validate())?;
+        v("estimator", s.estimator.validate())?;
+        v("backstepping", s.backstepping.validate())?;
+        v("link.master_to_slave", s.link.master_to_slave.validate())?;
+        v("link.slave_to_master", s.link.slave_to_master.validate())?;
+        Ok(())
+    }
+}
+
+/// A loop period within `[1e-5, 1] s`, else an error naming `key`.
+pub(crate) fn period(key: &str, p: f64) -> Result<(), ConfigError> {
+    if p.is_finite() && (1e-5..=1.0).contains(&p) {
+        Ok(())
+    } else {
+        Err(ConfigError(format!(
+            "`{key}`: period {p} s must be within [1e-5, 1] s"
+        )))
+    }
+}
+
+impl RtPart {
+    /// Every rt value checked before a thread starts, with its key's path.
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let cores = std::thread::available_parallelism().map_or(1, usize::from);
         for (key, t) in [
-            ("plant", &self.rt.threads.plant),
-            ("master", &self.rt.threads.master),
-            ("virtual_point", &self.rt.threads.virtual_point),
-            ("flight", &self.rt.threads.flight),
+            ("plant", &self.threads.plant),
+            ("master", &self.threads.master),
+            ("slave", &self.threads.slave),
+            ("virtual_point", &self.threads.virtual_point),
+            ("flight", &self.threads.flight),
         ] {
             if let Some(p) = t.priority
                 && !(1..=99).contains(&p)
@@ -215,7 +279,7 @@ impl RunConfig {
                 )));
             }
         }
-        let namespace = &self.rt.rt.namespace;
+        let namespace = &self.rt.namespace;
         if namespace.is_empty()
             || !namespace
                 .chars()
@@ -225,39 +289,19 @@ impl RunConfig {
                 "`rt.namespace`: {namespace:?} must be non-empty ASCII letters, digits, - _ ."
             )));
         }
-        if !(self.rt.rt.storage_tolerance.is_finite() && self.rt.rt.storage_tolerance >= 0.0) {
+        if !(self.rt.storage_tolerance.is_finite() && self.rt.storage_tolerance >= 0.0) {
             return Err(ConfigError(
                 "`rt.storage_tolerance`: must be finite and >= 0".into(),
             ));
         }
-        for (key, p) in [
-            ("loops.master", s.loops.master),
-            ("loops.virtual_point", s.loops.virtual_point),
-            ("loops.backstepping", s.loops.backstepping),
-        ] {
-            if !(p.is_finite() && (1e-5..=1.0).contains(&p)) {
-                return Err(ConfigError(format!(
-                    "`{key}`: period {p} s must be within [1e-5, 1] s"
-                )));
-            }
-        }
         let v = |section: &str, r: Result<(), teleop_control::ParamError>| {
             r.map_err(|e| ConfigError::from(invalid(section, e)))
         };
-        v("master", s.master.validate())?;
-        v("phantom", s.phantom.validate())?;
-        v("watchdog", s.watchdog.validate())?;
-        v("virtual_point", s.virtual_point.validate())?;
-        v("quadrotor", s.quadrotor.validate())?;
-        v("wind", s.wind.validate())?;
-        v("mocap", s.mocap.validate())?;
-        v("estimator", s.estimator.validate())?;
-        v("backstepping", s.backstepping.validate())?;
-        v("link.master_to_slave", s.link.master_to_slave.validate())?;
-        v("link.slave_to_master", s.link.slave_to_master.validate())?;
-        self.rt.transport.validate()?;
-        let b = &self.rt.backends;
-        self.rt.faults.validate(&b.haptic, &b.uav)?;
+        v("backends.base", self.backends.base.validate())?;
+        v("backends.sonar", self.backends.sonar.validate())?;
+        self.transport.validate()?;
+        let b = &self.backends;
+        self.faults.validate(&b.haptic, &b.uav)?;
         Ok(())
     }
 }
