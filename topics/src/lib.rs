@@ -51,8 +51,8 @@ pub use vp::VpState;
 pub use vp_inputs::{VP_MAX_PACKETS, VpInputs};
 pub use wake::{Wake, WakeListener};
 pub use wmr::{
-    WmrCommandSample, WmrMasterBooks, WmrOdometry, WmrPacketSample, WmrSlaveBooks, WmrSonarSample,
-    WmrTruth,
+    WmrCommandSample, WmrDownSample, WmrMasterBooks, WmrOdometry, WmrSlaveBooks, WmrSonarSample,
+    WmrTruth, WmrUpSample,
 };
 
 /// True when every entry of a payload field is finite: the first check on

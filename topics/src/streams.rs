@@ -20,8 +20,8 @@ use crate::uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};
 use crate::vp::VpState;
 use crate::vp_inputs::VpInputs;
 use crate::wmr::{
-    WmrCommandSample, WmrMasterBooks, WmrOdometry, WmrPacketSample, WmrSlaveBooks, WmrSonarSample,
-    WmrTruth,
+    WmrCommandSample, WmrDownSample, WmrMasterBooks, WmrOdometry, WmrSlaveBooks, WmrSonarSample,
+    WmrTruth, WmrUpSample,
 };
 
 /// A 1 kHz state stream read newest-only by a loop and the recorder: a
@@ -156,9 +156,9 @@ pub const WMR_SONAR: Topic<WmrSonarSample> = Topic::new(
 /// (the recorder pairs each master book with the step it read).
 pub const WMR_TRUTH: Topic<WmrTruth> = Topic::new("wmr/truth", REPLAYED);
 /// `wmr/to_slave`: the WMR master's packets as sent, before the network.
-pub const WMR_TO_SLAVE: Topic<WmrPacketSample> = Topic::new("wmr/to_slave", PACKETS);
+pub const WMR_TO_SLAVE: Topic<WmrUpSample> = Topic::new("wmr/to_slave", PACKETS);
 /// `wmr/to_master`: the WMR slave's packets as sent, before the network.
-pub const WMR_TO_MASTER: Topic<WmrPacketSample> = Topic::new("wmr/to_master", PACKETS);
+pub const WMR_TO_MASTER: Topic<WmrDownSample> = Topic::new("wmr/to_master", PACKETS);
 /// `wmr/master`: the WMR master's books → recorder, 1 kHz, every sample.
 pub const WMR_MASTER: Topic<WmrMasterBooks> = Topic::new("wmr/master", REPLAYED);
 /// `wmr/slave`: the WMR slave's books → recorder, 500 Hz, every sample.

@@ -100,27 +100,41 @@ pub struct WmrTruth {
     pub refused_steps: u32,
 }
 
-/// A WMR link packet as a loop publishes it (`wmr/to_slave`,
-/// `wmr/to_master`): `teleop_control::wmr::{MasterToSlave, SlaveToMaster}`
-/// with the sender's session and echo (wire format v2, sample kind 3).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[repr(C)]
-#[type_name("teleop::WmrPacketSample")]
-pub struct WmrPacketSample {
-    /// Sequence (the packet's own number) and send time.
-    pub header: Header,
-    /// Session and echo.
-    pub link: LinkEcho,
-    /// The two samples \[m\] (`q(k)` up, the feedback down).
-    pub sample: [f64; 2],
-    /// Shuffled PSPM energy `ΔE` \[J\], (3.10)-(3.11).
-    pub energy: f64,
-    /// `CLOCK_MONOTONIC` ns of the reading the sample came from.
-    pub origin_t_ns: u64,
-    /// `teleop_control::wmr::PacketFlags` (fault, mode).
-    pub law_flags: u32,
-    /// Wire flags (`flags::REENGAGE`).
-    pub flags: u32,
+/// The WMR link packet types, one per direction (the relay's wire
+/// direction is a property of the type), with identical fields.
+macro_rules! wmr_packet {
+    ($(#[$doc:meta] $t:ident, $name:literal;)*) => {$(
+        #[$doc]
+        ///
+        /// `teleop_control::wmr::{MasterToSlave, SlaveToMaster}` with the
+        /// sender's session and echo (wire format v2, sample kind 3).
+        #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+        #[repr(C)]
+        #[type_name($name)]
+        pub struct $t {
+            /// Sequence (the packet's own number) and send time.
+            pub header: Header,
+            /// Session and echo.
+            pub link: LinkEcho,
+            /// The two samples \[m\].
+            pub sample: [f64; 2],
+            /// Shuffled PSPM energy `ΔE` \[J\], (3.10)-(3.11).
+            pub energy: f64,
+            /// `CLOCK_MONOTONIC` ns of the reading the sample came from.
+            pub origin_t_ns: u64,
+            /// `teleop_control::wmr::PacketFlags` (fault, mode).
+            pub law_flags: u32,
+            /// Wire flags (`flags::REENGAGE`).
+            pub flags: u32,
+        }
+    )*};
+}
+
+wmr_packet! {
+    /// `wmr/to_slave`: the WMR master's packets `q(k)` as sent.
+    WmrUpSample, "teleop::WmrUpSample";
+    /// `wmr/to_master`: the WMR slave's feedback packets as sent.
+    WmrDownSample, "teleop::WmrDownSample";
 }
 
 /// `wmr/master`: the WMR master's books after its tick, for the recorder's
@@ -202,7 +216,8 @@ stamped!(
     WmrCommandSample,
     WmrSonarSample,
     WmrTruth,
-    WmrPacketSample,
+    WmrUpSample,
+    WmrDownSample,
     WmrMasterBooks,
     WmrSlaveBooks,
 );

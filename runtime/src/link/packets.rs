@@ -2,7 +2,7 @@
 //! ([`teleop_link::wire::Packet`], wire format v2).
 
 use teleop_link::wire::{Direction, Echo, Packet, SampleKind};
-use teleop_topics::{DownSample, LinkEcho, Stamped, UpSample};
+use teleop_topics::{DownSample, LinkEcho, Stamped, UpSample, WmrDownSample, WmrUpSample};
 
 /// A packet a loop publishes for the network: how it goes on the wire.
 pub trait Outbound: Stamped {
@@ -66,6 +66,54 @@ impl Outbound for DownSample {
     }
 }
 
+/// A WMR packet's third wire sample: its `PacketFlags` (fault, mode) as
+/// an `f64`, exact for every `u32`.
+pub fn wmr_law_flags_sample(flags: u32) -> f64 {
+    f64::from(flags)
+}
+
+/// The `PacketFlags` a WMR packet's third wire sample carries, if it is a
+/// `u32` (else the packet is malformed and its receiver refuses it).
+pub fn wmr_law_flags(sample: f64) -> Option<u32> {
+    (sample >= 0.0 && sample <= f64::from(u32::MAX) && sample.fract() == 0.0)
+        .then_some(sample as u32)
+}
+
+/// The WMR packets on the wire: sample kind 3, the two samples, the law's
+/// flags as the third sample, the shuffled PSPM energy (3.10)-(3.11) in
+/// the energy field.
+macro_rules! wmr_outbound {
+    ($($t:ty, $dir:expr;)*) => {$(
+        impl Outbound for $t {
+            const DIRECTION: Direction = $dir;
+            const KIND: SampleKind = SampleKind::WmrSetPoint;
+            fn to_packet(&self) -> Packet {
+                Packet {
+                    direction: Self::DIRECTION,
+                    kind: Self::KIND,
+                    session: self.link.session,
+                    seq: self.header.seq,
+                    t_ns: self.header.t_ns,
+                    origin_t_ns: self.origin_t_ns,
+                    sample: [
+                        self.sample[0],
+                        self.sample[1],
+                        wmr_law_flags_sample(self.law_flags),
+                    ],
+                    energy: self.energy,
+                    echo: wire_echo(&self.link),
+                    flags: self.flags,
+                }
+            }
+        }
+    )*};
+}
+
+wmr_outbound! {
+    WmrUpSample, Direction::Up;
+    WmrDownSample, Direction::Down;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -95,6 +143,29 @@ mod tests {
         assert_eq!((p.echo.seq, p.echo.age_ns), (4, 5));
         assert!(p.reengage());
         assert_eq!(flags::REENGAGE, teleop_link::wire::flags::REENGAGE);
+    }
+
+    #[test]
+    fn a_wmr_packet_round_trips_with_its_energy_and_flags() {
+        let u = WmrUpSample {
+            header: Header { seq: 3, t_ns: 50 },
+            link: LinkEcho {
+                session: 7,
+                ..Default::default()
+            },
+            sample: [0.01, -0.02],
+            energy: 0.004,
+            origin_t_ns: 40,
+            law_flags: 0x0301,
+            flags: flags::REENGAGE,
+        };
+        let bytes = teleop_link::wire::encode(&u.to_packet()).unwrap();
+        let p = Packet::decode_expecting(&bytes, Direction::Up, SampleKind::WmrSetPoint).unwrap();
+        assert_eq!((p.seq, p.energy, p.sample[0], p.sample[1]), (3, 0.004, 0.01, -0.02));
+        assert_eq!(wmr_law_flags(p.sample[2]), Some(0x0301));
+        assert!(p.reengage());
+        assert_eq!(wmr_law_flags(0.5), None);
+        assert_eq!(wmr_law_flags(-1.0), None);
     }
 
     #[test]

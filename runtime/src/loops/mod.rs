@@ -18,6 +18,7 @@ pub mod plant;
 pub mod session_energy;
 pub mod virtual_point;
 pub mod vp_core;
+pub mod wmr_plant;
 
 /// Nanoseconds of `CLOCK_MONOTONIC` → seconds.
 pub fn secs(t_ns: u64) -> f64 {

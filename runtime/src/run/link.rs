@@ -9,11 +9,11 @@ use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use teleop_sim::channel::Direction;
-use teleop_topics::{Node, open_node, streams};
+use teleop_sim::channel::{ChannelParams, Direction};
+use teleop_topics::{Node, Topic, WireFrame, open_node, streams};
 
 use super::Role;
-use crate::config::{RunConfig, TransportKind};
+use crate::config::{RtPart, RunConfig, TransportKind, WmrRunConfig};
 use crate::executor::{MonotonicClock, Periodic};
 use crate::link::{ChannelTransport, Outbound, Relay, RelayStats, Transport};
 
@@ -70,46 +70,114 @@ fn e<E: core::fmt::Display>(what: &'static str) -> impl Fn(E) -> String {
     move |err| format!("link relay: {what}: {err}")
 }
 
+/// Which packets a run's link carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Packets {
+    /// The UAV teleoperation's `q(k)` and `y(k)` (`master/to_slave`,
+    /// `slave/to_master`).
+    Uav,
+    /// The WMR's set-points with their shuffled energy (`wmr/to_slave`,
+    /// `wmr/to_master`).
+    Wmr,
+}
+
+/// What the relays of a run need to know: the rt part (namespace, seed,
+/// transport), the scenario's channel model per direction, its drill cut,
+/// the watchdog's hold time (for the operator's notice) and the packets.
+#[derive(Debug, Clone)]
+pub struct LinkPlan {
+    /// The rt part.
+    pub rt: RtPart,
+    /// The channel model of `q(k)` packets.
+    pub up: ChannelParams,
+    /// The channel model of the feedback packets.
+    pub down: ChannelParams,
+    /// `[link_cut]`: sent packets dropped in `[start, end)` s of the run.
+    pub cut: Option<(f64, f64)>,
+    /// A peer silent this long is said on stderr \[s\].
+    pub hold: f64,
+    /// The packets.
+    pub packets: Packets,
+}
+
+impl LinkPlan {
+    /// The link of a UAV run.
+    pub fn uav(cfg: &RunConfig) -> Self {
+        Self {
+            rt: cfg.rt.clone(),
+            up: cfg.scenario.link.master_to_slave.clone(),
+            down: cfg.scenario.link.slave_to_master.clone(),
+            cut: cfg.scenario.link_cut.map(|c| (c.start, c.end)),
+            hold: cfg.scenario.watchdog.hold_after,
+            packets: Packets::Uav,
+        }
+    }
+
+    /// The link of a WMR run: the scenario's channel model; its
+    /// watchdog's hold time is the slave core's
+    /// ([`crate::run::wmr::watchdog`]).
+    pub fn wmr(cfg: &WmrRunConfig) -> Self {
+        Self {
+            rt: cfg.rt.clone(),
+            up: cfg.scenario.link.master_to_slave.clone(),
+            down: cfg.scenario.link.slave_to_master.clone(),
+            cut: None,
+            hold: crate::run::wmr::watchdog().hold_after,
+            packets: Packets::Wmr,
+        }
+    }
+}
+
+/// One relay from the sending loop's topic `from` through `transport` to
+/// the receiving loop's frames `to` (either side absent: that side does
+/// not run here).
+fn relay<P: crate::link::Outbound, T: Transport + 'static>(
+    node: &Node,
+    name: &'static str,
+    from: Option<&Topic<P>>,
+    transport: T,
+    to: Option<&Topic<WireFrame>>,
+) -> Result<Box<dyn Pump>, String> {
+    let source = from
+        .map(|t| node.subscriber(t))
+        .transpose()
+        .map_err(e(name))?;
+    let sink = to.map(|t| node.publisher(t)).transpose().map_err(e(name))?;
+    Ok(Box::new(Relay::new(name, source, transport, sink)))
+}
+
 /// The emulated relay of one direction, in the receiving process: the
 /// far side's sent packets through the scenario's channel model.
-fn emulated(node: &Node, cfg: &RunConfig, dir: Direction) -> Result<Box<dyn Pump>, String> {
-    let seed = cfg.rt.rt.seed;
-    let link = &cfg.scenario.link;
-    Ok(match dir {
-        Direction::MasterToSlave => Box::new(Relay::new(
-            "master_to_slave",
-            Some(
-                node.subscriber(&streams::MASTER_TO_SLAVE)
-                    .map_err(e("master_to_slave"))?,
-            ),
-            ChannelTransport::new(link.master_to_slave.clone(), dir.rng(seed))
-                .map_err(e(dir.key()))?,
-            Some(
-                node.publisher(&streams::SLAVE_FROM_MASTER)
-                    .map_err(e("master_to_slave"))?,
-            ),
-        )),
-        Direction::SlaveToMaster => Box::new(Relay::new(
-            "slave_to_master",
-            Some(
-                node.subscriber(&streams::SLAVE_TO_MASTER)
-                    .map_err(e("slave_to_master"))?,
-            ),
-            ChannelTransport::new(link.slave_to_master.clone(), dir.rng(seed))
-                .map_err(e(dir.key()))?,
-            Some(
-                node.publisher(&streams::MASTER_FROM_SLAVE)
-                    .map_err(e("slave_to_master"))?,
-            ),
-        )),
-    })
+fn emulated(node: &Node, plan: &LinkPlan, dir: Direction) -> Result<Box<dyn Pump>, String> {
+    let seed = plan.rt.rt.seed;
+    let params = match dir {
+        Direction::MasterToSlave => &plan.up,
+        Direction::SlaveToMaster => &plan.down,
+    };
+    let t = ChannelTransport::new(params.clone(), dir.rng(seed)).map_err(e(dir.key()))?;
+    let (up, down) = ("master_to_slave", "slave_to_master");
+    let (s2m, m2s) = (Some(&streams::SLAVE_FROM_MASTER), Some(&streams::MASTER_FROM_SLAVE));
+    match (plan.packets, dir) {
+        (Packets::Uav, Direction::MasterToSlave) => {
+            relay(node, up, Some(&streams::MASTER_TO_SLAVE), t, s2m)
+        }
+        (Packets::Uav, Direction::SlaveToMaster) => {
+            relay(node, down, Some(&streams::SLAVE_TO_MASTER), t, m2s)
+        }
+        (Packets::Wmr, Direction::MasterToSlave) => {
+            relay(node, up, Some(&streams::WMR_TO_SLAVE), t, s2m)
+        }
+        (Packets::Wmr, Direction::SlaveToMaster) => {
+            relay(node, down, Some(&streams::WMR_TO_MASTER), t, m2s)
+        }
+    }
 }
 
 #[cfg(feature = "zenoh")]
-fn zenoh_relay(node: &Node, cfg: &RunConfig, role: Role) -> Result<Box<dyn Pump>, String> {
+fn zenoh_relay(node: &Node, plan: &LinkPlan, role: Role) -> Result<Box<dyn Pump>, String> {
     use crate::link::zenoh::{ZenohTransport, key};
-    let z = &cfg.rt.transport.zenoh;
-    cfg.rt
+    let z = &plan.rt.transport.zenoh;
+    plan.rt
         .transport
         .validate_zenoh_session()
         .map_err(|err| err.to_string())?;
@@ -128,36 +196,31 @@ fn zenoh_relay(node: &Node, cfg: &RunConfig, role: Role) -> Result<Box<dyn Pump>
             z.peer_timeout_s, z.connect, z.listen
         ));
     }
-    Ok(match role {
-        Role::Master => Box::new(Relay::new(
+    let (s2m, m2s) = (Some(&streams::SLAVE_FROM_MASTER), Some(&streams::MASTER_FROM_SLAVE));
+    match (plan.packets, role) {
+        (Packets::Uav, Role::Master) => relay(
+            node,
             "master",
-            Some(
-                node.subscriber(&streams::MASTER_TO_SLAVE)
-                    .map_err(e("master"))?,
-            ),
+            Some(&streams::MASTER_TO_SLAVE),
             transport,
-            Some(
-                node.publisher(&streams::MASTER_FROM_SLAVE)
-                    .map_err(e("master"))?,
-            ),
-        )),
-        _ => Box::new(Relay::new(
+            m2s,
+        ),
+        (Packets::Uav, _) => relay(
+            node,
             "slave",
-            Some(
-                node.subscriber(&streams::SLAVE_TO_MASTER)
-                    .map_err(e("slave"))?,
-            ),
+            Some(&streams::SLAVE_TO_MASTER),
             transport,
-            Some(
-                node.publisher(&streams::SLAVE_FROM_MASTER)
-                    .map_err(e("slave"))?,
-            ),
-        )),
-    })
+            s2m,
+        ),
+        (Packets::Wmr, Role::Master) => {
+            relay(node, "master", Some(&streams::WMR_TO_SLAVE), transport, m2s)
+        }
+        (Packets::Wmr, _) => relay(node, "slave", Some(&streams::WMR_TO_MASTER), transport, s2m),
+    }
 }
 
 #[cfg(not(feature = "zenoh"))]
-fn zenoh_relay(_: &Node, _: &RunConfig, _: Role) -> Result<Box<dyn Pump>, String> {
+fn zenoh_relay(_: &Node, _: &LinkPlan, _: Role) -> Result<Box<dyn Pump>, String> {
     Err("`transport.kind = \"zenoh\"` (--link zenoh): this teleop was built without the `zenoh` feature (cargo build --release --features zenoh)".into())
 }
 
@@ -176,7 +239,7 @@ impl RelaySet {
     /// The relays `role` needs under `cfg`'s transport, on `node` (the
     /// relay thread builds its own; tests drive one on simulated time).
     pub fn new(node: &Node, cfg: &RunConfig, role: Role) -> Result<Self, String> {
-        relays(node, cfg, role).map(Self)
+        relays(node, &LinkPlan::uav(cfg), role).map(Self)
     }
 
     /// Move everything due at `now` (seconds of `CLOCK_MONOTONIC`, or of
@@ -194,7 +257,7 @@ impl RelaySet {
 }
 
 /// The relays `role` needs under `cfg`'s transport.
-fn relays(node: &Node, cfg: &RunConfig, role: Role) -> Result<Vec<Box<dyn Pump>>, String> {
+fn relays(node: &Node, cfg: &LinkPlan, role: Role) -> Result<Vec<Box<dyn Pump>>, String> {
     let slave = matches!(role, Role::All | Role::Slave);
     let master = matches!(role, Role::All | Role::Master);
     match cfg.rt.transport.kind {
@@ -216,7 +279,7 @@ fn relays(node: &Node, cfg: &RunConfig, role: Role) -> Result<Vec<Box<dyn Pump>>
     }
 }
 
-fn cfg_timeout(cfg: &RunConfig) -> f64 {
+fn cfg_timeout(cfg: &LinkPlan) -> f64 {
     cfg.rt.transport.zenoh.peer_timeout_s
 }
 
@@ -249,7 +312,7 @@ impl LinkThread {
 
 /// Start the relay thread; returns once its relays are set up (the Zenoh
 /// session open), so the loops start with their link in place.
-pub fn spawn(cfg: Arc<RunConfig>, role: Role, stop: Arc<AtomicBool>) -> Result<LinkThread, String> {
+pub fn spawn(cfg: LinkPlan, role: Role, stop: Arc<AtomicBool>) -> Result<LinkThread, String> {
     let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
     let (start_tx, start_rx) = mpsc::channel::<u64>();
     let cfg_for_wait = cfg.clone();
@@ -292,7 +355,7 @@ pub fn spawn(cfg: Arc<RunConfig>, role: Role, stop: Arc<AtomicBool>) -> Result<L
 }
 
 fn relay_loop(
-    cfg: &RunConfig,
+    cfg: &LinkPlan,
     relays: &mut [Box<dyn Pump>],
     stop: &AtomicBool,
     start_ns: u64,
@@ -304,12 +367,12 @@ fn relay_loop(
         return LinkSummary::default();
     };
     let start = start_ns as f64 * 1e-9;
-    if let Some(c) = cfg.scenario.link_cut {
+    if let Some((from, until)) = cfg.cut {
         for r in relays.iter_mut() {
-            r.set_cut(start + c.start, start + c.end);
+            r.set_cut(start + from, start + until);
         }
     }
-    let hold = cfg.scenario.watchdog.hold_after;
+    let hold = cfg.hold;
     let mut silent = vec![false; relays.len()];
     let mut silences = 0;
     while !stop.load(Ordering::Relaxed) {

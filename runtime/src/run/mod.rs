@@ -12,6 +12,7 @@ pub mod roles;
 pub mod signals;
 pub mod silence;
 pub mod thread;
+pub mod wmr;
 
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
@@ -299,7 +300,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     // before any loop starts.
     let link_stop = Arc::new(AtomicBool::new(false));
     let relay = link::needs_relay(opts.role)
-        .then(|| link::spawn(cfg.clone(), opts.role, link_stop.clone()))
+        .then(|| link::spawn(link::LinkPlan::uav(cfg), opts.role, link_stop.clone()))
         .transpose()
         .map_err(RunError::Link)?;
     let clock = MonotonicClock::new();
