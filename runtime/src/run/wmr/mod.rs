@@ -16,3 +16,6 @@ use teleop_control::watchdog::WatchdogParams;
 pub fn watchdog() -> WatchdogParams {
     WatchdogParams::default()
 }
+
+pub mod books;
+pub mod recorder;
