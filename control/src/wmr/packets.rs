@@ -51,7 +51,7 @@ impl PacketFlags {
 
 /// Master → slave: the set-position samples `q(k)` of (3.7), (3.9),
 /// (3.25), (3.31), (3.33), (3.44).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct MasterToSlave {
     /// Sequence number, +1 per packet.
@@ -69,7 +69,7 @@ pub struct MasterToSlave {
 /// `signal[0]`: `p_ν/η₁` (dynamic modes, `p_ν = ν + δ_ν/b_ν`) or `ν/η₁`
 /// (kinematic). `signal[1]`: `φ/η₂` (heading modes), `p_ω/η₂` (mode 2,
 /// `p_ω = ω + δ_ω/b_ω`) or `ω/η₂` (mode 4).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct SlaveToMaster {
     /// Sequence number, +1 per packet.
