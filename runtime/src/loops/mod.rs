@@ -18,7 +18,10 @@ pub mod plant;
 pub mod session_energy;
 pub mod virtual_point;
 pub mod vp_core;
+pub mod wmr_link;
+pub mod wmr_master;
 pub mod wmr_plant;
+pub mod wmr_slave;
 
 /// Nanoseconds of `CLOCK_MONOTONIC` → seconds.
 pub fn secs(t_ns: u64) -> f64 {

@@ -1,0 +1,269 @@
+//! The WMR slave loop (500 Hz, §5.1): odometry through [`MobileBase`],
+//! the three sonars through [`RangeFinder`] (a fresh reading only at the
+//! sensors' own rate), the `q(k)` packets, [`WmrSlaveCore::tick`] (the
+//! laws (3.7), (3.9), (3.25), (3.31), (3.33), (3.44), the obstacle force
+//! δ from the ranges, the heading PSPM, the watchdog and the stops on
+//! silence), the command back to the base and the feedback out. Wiring
+//! only: read, tick, write; no allocation, lock or log after construction.
+
+use teleop_control::wmr::{
+    MasterToSlave, ObstacleForceParams, WmrCommand, WmrMeasurement, WmrMode, WmrScaling,
+    WmrSlave, WmrSlaveParams,
+};
+use teleop_drivers::traits::{BaseCommand, MobileBase, RangeFinder};
+use teleop_roles::wmr::{WmrLinkParams, WmrSlaveCore, WmrSlaveInputs, MAX_PACKETS};
+use teleop_roles::Nanos;
+use teleop_topics::{Publisher, WmrDownSample, WmrSlaveBooks};
+
+use super::nanos;
+use super::wmr_link::take;
+use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
+
+/// What the WMR slave counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct WmrSlaveCounts {
+    /// Odometry readings refused (the core stops the robot).
+    pub bad_readings: u64,
+    /// Sonar reads that failed (refused or silent ring).
+    pub sonar_errors: u64,
+    /// Fresh sonar readings taken.
+    pub sonar_readings: u64,
+    /// Commands the base refused.
+    pub write_errors: u64,
+    /// Packets whose law flags did not decode (skipped).
+    pub malformed: u64,
+    /// Feedback packets published.
+    pub sent: u64,
+}
+
+/// The publishers of the WMR slave.
+pub struct WmrSlavePorts {
+    /// Feedback packets (`wmr/to_master`).
+    pub down: Publisher<WmrDownSample>,
+    /// The books after each tick (`wmr/slave`).
+    pub books: Publisher<WmrSlaveBooks>,
+}
+
+/// What the slave loop needs of its scenario.
+#[derive(Debug, Clone, Copy)]
+pub struct WmrSlaveSettings {
+    /// Tele-driving mode.
+    pub mode: WmrMode,
+    /// The law.
+    pub params: WmrSlaveParams,
+    /// Scalings.
+    pub scaling: WmrScaling,
+    /// The obstacle force from the ranges.
+    pub field: ObstacleForceParams,
+    /// Send period and watchdog.
+    pub link: WmrLinkParams,
+    /// No fresh sonar reading this long and the robot stops \[s\].
+    pub sonar_timeout: f64,
+    /// The robot at the run's start (`[start]`, at rest): the heading the
+    /// heading law's set-point starts from (the plant places its robot
+    /// there; its first odometry comes only after the loops start).
+    pub start: WmrMeasurement,
+    /// The robot's yaw inertia (its `½Iω²` is part of `V_ω` in (3.14);
+    /// 0 for the kinematic robot) \[kg m²\].
+    pub inertia: f64,
+}
+
+/// The WMR slave loop over a base `B` and a sonar ring `R`.
+pub struct WmrSlaveLoop<B: MobileBase, R: RangeFinder> {
+    base: B,
+    sonar: R,
+    core: WmrSlaveCore,
+    up: LinkReceiver,
+    out: WmrSlavePorts,
+    inertia: f64,
+    session: u64,
+    echo: EchoSource,
+    inputs: WmrSlaveInputs,
+    wire: [Option<Received>; MAX_PACKETS],
+    env_work: f64,
+    last: Option<(f64, f64)>,
+    counts: WmrSlaveCounts,
+}
+
+impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
+    /// The loop on an active `base` and `sonar`, the `q(k)` link `up` and
+    /// its publishers, starting from `s.start` at `t0`; its
+    /// packets in this process's `session`.
+    pub fn new(
+        s: &WmrSlaveSettings,
+        base: B,
+        sonar: R,
+        up: LinkReceiver,
+        out: WmrSlavePorts,
+        t0: f64,
+        session: u64,
+    ) -> Result<Self, String> {
+        let core = WmrSlaveCore::new(
+            s.mode,
+            s.params,
+            &s.scaling,
+            &s.start,
+            s.field,
+            s.link,
+            Nanos::from_secs(s.sonar_timeout),
+            Nanos::from_secs(t0),
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(Self {
+            base,
+            sonar,
+            core,
+            up,
+            out,
+            inertia: if s.mode.is_dynamic() { s.inertia } else { 0.0 },
+            session,
+            echo: EchoSource::new(),
+            inputs: WmrSlaveInputs::default(),
+            wire: [None; MAX_PACKETS],
+            env_work: 0.0,
+            last: None,
+            counts: WmrSlaveCounts::default(),
+        })
+    }
+
+    /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`), `dt` after
+    /// the last.
+    pub fn tick(&mut self, t: f64, dt: f64) {
+        let odometry = self.base.read(t, dt).ok();
+        if odometry.is_none() {
+            self.counts.bad_readings += 1;
+        }
+        self.inputs.measurement = odometry.map(|o| WmrMeasurement {
+            nu: o.nu,
+            omega: o.omega,
+            phi: o.phi,
+        });
+        self.inputs.ranges = match self.sonar.read(t, dt) {
+            Ok(true) => {
+                let r = self.sonar.ranges();
+                match (r.first(), r.get(1), r.get(2)) {
+                    (Some(Some(a)), Some(Some(b)), Some(Some(c))) => {
+                        self.counts.sonar_readings += 1;
+                        Some([a.range, b.range, c.range])
+                    }
+                    _ => None,
+                }
+            }
+            Ok(false) => None,
+            Err(_) => {
+                self.counts.sonar_errors += 1;
+                None
+            }
+        };
+        take::<MasterToSlave>(
+            &mut self.up,
+            &mut self.inputs.packets,
+            &mut self.wire,
+            &mut self.counts.malformed,
+        );
+        let out = self.core.tick(Nanos::from_secs(t), &self.inputs);
+        if let Some(r) = out.echo.and_then(|i| self.wire[i]) {
+            self.echo.accepted(&r.packet, r.received_ns);
+        }
+        let now = nanos(t);
+        for _ in 0..out.sends {
+            let sample = WmrDownSample {
+                link: self.echo.link(self.session, now),
+                sample: out.packet.signal,
+                energy: out.packet.energy,
+                origin_t_ns: odometry.map_or(0, |o| nanos(o.t)),
+                law_flags: out.packet.flags.0,
+                ..Default::default()
+            };
+            if self.out.down.publish(now, sample).is_ok() {
+                self.counts.sent += 1;
+            }
+        }
+        let command = base_command(&out.command);
+        if self.base.write(t, dt, &command).is_err() {
+            self.counts.write_errors += 1;
+        }
+        let delta = out.state.delta;
+        if let Some(o) = odometry {
+            // The rendered torque's work over the last step: δ_ω held from
+            // the previous tick (the environment work of (3.14)).
+            if let Some((phi, d_omega)) = self.last {
+                self.env_work += d_omega * (o.phi - phi);
+            }
+            self.last = Some((o.phi, delta[1]));
+        }
+        let law = self.core.law();
+        let (phi, omega) = odometry.map_or((f64::NAN, f64::NAN), |o| (o.phi, o.omega));
+        let pspm = law.heading_pspm_stats();
+        let set = law.set_position();
+        let _ = self.out.books.publish(
+            now,
+            WmrSlaveBooks {
+                reading_t_ns: odometry.map_or(0, |o| nanos(o.t)),
+                delta: [delta[0], delta[1]],
+                command: [command_value(&out.command)[0], command_value(&out.command)[1]],
+                set_position: [set[0], set[1]],
+                storage: law.heading_storage(phi) + 0.5 * self.inertia * omega * omega,
+                energy: law.energy(),
+                pending: law.pending_dissipation(phi),
+                deficit: pspm.map_or(0.0, |s| s.deficit),
+                env_work: self.env_work,
+                modulated: pspm.map_or(0, |s| s.modulated),
+                bad_readings: self.counts.bad_readings,
+                stopped: u32::from(out.state.stopped),
+                ..Default::default()
+            },
+        );
+    }
+
+    /// The robot stopped and the devices deactivated.
+    pub fn safe_stop(&mut self, t: f64) {
+        let stop = match self.base.mode() {
+            teleop_drivers::traits::BaseMode::Dynamic => BaseCommand::Dynamic {
+                force: 0.0,
+                torque: 0.0,
+            },
+            teleop_drivers::traits::BaseMode::Kinematic => BaseCommand::Kinematic {
+                nu: 0.0,
+                omega: 0.0,
+            },
+        };
+        let _ = self.base.write(t, 1e-3, &stop);
+        let _ = self.base.deactivate();
+        let _ = self.sonar.deactivate();
+    }
+
+    /// The law (for the report).
+    pub fn law(&self) -> &WmrSlave {
+        self.core.law()
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> WmrSlaveCounts {
+        self.counts
+    }
+
+    /// The `q(k)` link's counts.
+    pub fn link(&self) -> ReceiverCounts {
+        self.up.counts()
+    }
+}
+
+fn command_value(c: &WmrCommand) -> [f64; 2] {
+    let v = c.value();
+    [v[0], v[1]]
+}
+
+/// The core's command as the base's.
+fn base_command(c: &WmrCommand) -> BaseCommand {
+    match *c {
+        WmrCommand::Torque(u) => BaseCommand::Dynamic {
+            force: u[0],
+            torque: u[1],
+        },
+        WmrCommand::Velocity(u) => BaseCommand::Kinematic {
+            nu: u[0],
+            omega: u[1],
+        },
+    }
+}
