@@ -53,7 +53,14 @@ mod tests {
 
     #[test]
     fn seconds_round_trip_on_the_nanosecond_grid() {
-        for ns in [0u64, 1, 999, 1_000_000, 2_500_000_000, 86_400 * NANOS_PER_SEC] {
+        for ns in [
+            0u64,
+            1,
+            999,
+            1_000_000,
+            2_500_000_000,
+            86_400 * NANOS_PER_SEC,
+        ] {
             assert_eq!(Nanos::from_secs(Nanos(ns).secs()), Nanos(ns));
         }
         assert_eq!(Nanos::from_secs(-1.0), Nanos::ZERO);

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use teleop_runtime::config::{RunConfig, default_text};
+use teleop_runtime::config::{AnyRunConfig, default_text_of};
 
 /// Arguments of `teleop config`.
 #[derive(Debug, Args)]
@@ -18,6 +18,10 @@ pub struct ConfigArgs {
     /// key with its path.
     #[arg(long)]
     check: Option<PathBuf>,
+    /// The scenario (any of `teleop sim --list`; default: the file's
+    /// `rt.scenario`, else `uav_teleop`).
+    #[arg(long)]
+    scenario: Option<String>,
 }
 
 /// Run `teleop config`.
@@ -30,7 +34,7 @@ pub fn run(args: ConfigArgs) -> ExitCode {
                 return ExitCode::from(2);
             }
         };
-        return match RunConfig::load(Some(&text)) {
+        return match AnyRunConfig::load(Some(&text), args.scenario.as_deref()) {
             Ok(_) => {
                 println!("{}: ok", p.display());
                 ExitCode::SUCCESS
@@ -42,8 +46,20 @@ pub fn run(args: ConfigArgs) -> ExitCode {
         };
     }
     if args.default {
-        print!("{}", default_text());
-        return ExitCode::SUCCESS;
+        let name = args
+            .scenario
+            .as_deref()
+            .unwrap_or(teleop_runtime::config::DEFAULT_SCENARIO);
+        return match default_text_of(name) {
+            Ok(t) => {
+                print!("{t}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("teleop config: --scenario: {e}");
+                ExitCode::from(2)
+            }
+        };
     }
     eprintln!("teleop config: give --default or --check FILE");
     ExitCode::from(2)

@@ -8,9 +8,11 @@ use std::sync::Arc;
 
 use clap::Args;
 
-use teleop_runtime::config::RunConfig;
+use teleop_runtime::config::{AnyRunConfig, WmrRunConfig};
 use teleop_runtime::live;
+use teleop_runtime::run::wmr::run::{WmrRunOptions, run as run_wmr};
 use teleop_runtime::run::{self, Role, RunOptions, report};
+use teleop_sim::summary::Summary;
 
 /// Arguments of `teleop run`.
 #[derive(Debug, Args)]
@@ -18,6 +20,11 @@ pub struct RunArgs {
     /// The run's TOML (merged over `teleop config --default`).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// The scenario to run (any of `teleop sim --list`; overrides the
+    /// file's `rt.scenario`, default `uav_teleop`): `wmr_*` ones run the
+    /// WMR roles (plant, 1 kHz master on two device axes, 500 Hz slave).
+    #[arg(long)]
+    scenario: Option<String>,
     /// Which part runs in this process: `all` as threads of one process,
     /// or one role per process (start `plant`, `master`, `slave` and
     /// optionally `recorder` with the same config).
@@ -117,22 +124,22 @@ pub fn run(args: RunArgs) -> ExitCode {
         },
         None => None,
     };
-    let mut cfg = match RunConfig::load(user.as_deref()) {
+    let mut cfg = match AnyRunConfig::load(user.as_deref(), args.scenario.as_deref()) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("teleop run: {e}");
             return ExitCode::from(2);
         }
     };
-    if let Some(ns) = args.namespace {
-        cfg.rt.rt.namespace = ns;
+    if let Some(ns) = args.namespace.clone() {
+        cfg.rt_mut().rt.namespace = ns;
         if let Err(e) = cfg.validate() {
             eprintln!("teleop run: --namespace: {e}");
             return ExitCode::from(2);
         }
     }
     if args.link.is_some() || !args.connect.is_empty() || !args.listen.is_empty() {
-        let t = &mut cfg.rt.transport;
+        let t = &mut cfg.rt_mut().transport;
         if let Some(k) = args.link {
             t.kind = k;
         }
@@ -147,7 +154,11 @@ pub fn run(args: RunArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     }
-    let duration = args.duration.unwrap_or(cfg.scenario.run.duration);
+    let duration = args.duration.unwrap_or(cfg.duration());
+    let cfg = match cfg {
+        AnyRunConfig::Uav(c) => c,
+        AnyRunConfig::Wmr(c) => return wmr(args, c, duration),
+    };
     let cfg = Arc::new(cfg);
     eprintln!(
         "teleop run: role {}, {duration:.1} s, namespace `{}`",
@@ -196,7 +207,7 @@ pub fn run(args: RunArgs) -> ExitCode {
             Some(e) => println!("recording -> {} (ended early: {e})", p.display()),
         }
     }
-    print!("{}", report::deadline_table(&result));
+    print!("{}", report::deadline_table(&result.loops));
     if let Some(e) = mcap_error {
         // The report above is complete; the recording is not.
         eprintln!("teleop run: {e}");
@@ -205,7 +216,13 @@ pub fn run(args: RunArgs) -> ExitCode {
     let Some(o) = outcome else {
         return ExitCode::SUCCESS;
     };
-    for c in &o.summary.checks {
+    print_checks(&o.summary)
+}
+
+/// Print the checks; exit 1 if one failed.
+fn print_checks(summary: &Summary) -> ExitCode {
+    let o = summary;
+    for c in &o.checks {
         println!(
             "  [{}] {:<40} {:>12.6} {} {:<12.6} {}",
             if c.passed { " ok " } else { "FAIL" },
@@ -216,11 +233,68 @@ pub fn run(args: RunArgs) -> ExitCode {
             c.claim
         );
     }
-    if o.summary.all_passed() {
+    if o.all_passed() {
         ExitCode::SUCCESS
     } else {
         eprintln!("teleop run: failing checks (see summary.json)");
         ExitCode::from(1)
+    }
+}
+
+/// `teleop run` of a WMR scenario.
+fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
+    if args.mcap.is_some() || args.live || args.live_addr.is_some() {
+        eprintln!(
+            "teleop run: --mcap / --live: not yet for a WMR scenario (the trace, figures and summary are written to --out)"
+        );
+        return ExitCode::from(2);
+    }
+    let cfg = Arc::new(cfg);
+    eprintln!(
+        "teleop run: `{}` ({:?}), role {}, {duration:.1} s, namespace `{}`",
+        cfg.name,
+        cfg.scenario.mode,
+        args.role.name(),
+        cfg.rt.rt.namespace
+    );
+    let opts = WmrRunOptions {
+        cfg: cfg.clone(),
+        role: args.role,
+        duration,
+        start_at: args.start_at,
+    };
+    let result = match run_wmr(&opts) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("teleop run: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    for r in report::refusals(&result.loops) {
+        eprintln!("teleop run: real-time setting refused, running on without it: {r}");
+    }
+    let wr = teleop_runtime::run::wmr::report::outcome(&cfg, &result);
+    let dir = args.out;
+    if let Err(e) = teleop_runtime::run::wmr::report::write(&dir, &cfg, &result, wr.as_ref()) {
+        eprintln!("teleop run: writing {}: {e}", dir.display());
+        return ExitCode::from(2);
+    }
+    println!(
+        "teleop run `{}` ({}): {:.1} s{} -> {}",
+        cfg.name,
+        args.role.name(),
+        result.duration,
+        if result.interrupted {
+            ", stopped by a signal"
+        } else {
+            ""
+        },
+        dir.display()
+    );
+    print!("{}", report::deadline_table(&result.loops));
+    match wr {
+        Some(o) => print_checks(&o.summary),
+        None => ExitCode::SUCCESS,
     }
 }
 

@@ -84,10 +84,7 @@ impl AnyRunConfig {
             Some(u) => parse(u, "your file")?,
             None => toml::Table::new(),
         };
-        super::merge(
-            &mut table,
-            parse(&naming(&name), "the scenario's name")?,
-        );
+        super::merge(&mut table, parse(&naming(&name), "the scenario's name")?);
         let user = toml::to_string(&table).map_err(|e| ConfigError(e.to_string()))?;
         if is_wmr(info) {
             WmrRunConfig::load(info, Some(&user)).map(Self::Wmr)
@@ -206,8 +203,13 @@ mod tests {
             AnyRunConfig::load(None, None).unwrap(),
             AnyRunConfig::Uav(_)
         ));
-        let e = AnyRunConfig::load(None, Some("wmr_nope")).unwrap_err().to_string();
-        assert!(e.contains("rt.scenario") && e.contains("wmr_fig5_3_pspm"), "{e}");
+        let e = AnyRunConfig::load(None, Some("wmr_nope"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("rt.scenario") && e.contains("wmr_fig5_3_pspm"),
+            "{e}"
+        );
         let e = AnyRunConfig::load(Some("[loops]\nslave = 0.0015\n"), Some("wmr_fig5_3_pspm"))
             .unwrap_err()
             .to_string();

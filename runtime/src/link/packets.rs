@@ -161,7 +161,10 @@ mod tests {
         };
         let bytes = teleop_link::wire::encode(&u.to_packet()).unwrap();
         let p = Packet::decode_expecting(&bytes, Direction::Up, SampleKind::WmrSetPoint).unwrap();
-        assert_eq!((p.seq, p.energy, p.sample[0], p.sample[1]), (3, 0.004, 0.01, -0.02));
+        assert_eq!(
+            (p.seq, p.energy, p.sample[0], p.sample[1]),
+            (3, 0.004, 0.01, -0.02)
+        );
         assert_eq!(wmr_law_flags(p.sample[2]), Some(0x0301));
         assert!(p.reengage());
         assert_eq!(wmr_law_flags(0.5), None);

@@ -9,10 +9,8 @@
 use nalgebra::{Vector2, Vector3};
 use teleop_control::wmr::{SlaveToMaster, WmrMaster, WmrMasterParams, WmrMode, WmrScaling};
 use teleop_drivers::traits::HapticDevice;
-use teleop_roles::wmr::{
-    StickReading, WmrLinkParams, WmrMasterCore, WmrMasterInputs, MAX_PACKETS,
-};
 use teleop_roles::Nanos;
+use teleop_roles::wmr::{MAX_PACKETS, StickReading, WmrLinkParams, WmrMasterCore, WmrMasterInputs};
 use teleop_topics::{Publisher, WmrMasterBooks, WmrUpSample, flags};
 
 use super::nanos;
@@ -75,8 +73,14 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
     ) -> Result<Self, teleop_control::ParamError> {
         // The device starts at rest at its centre (the plant's joystick,
         // a homed Phantom): ȳ(0) = q(0) = 0.
-        let core =
-            WmrMasterCore::new(mode, params, scaling, Vector2::zeros(), link, Nanos::from_secs(t0))?;
+        let core = WmrMasterCore::new(
+            mode,
+            params,
+            scaling,
+            Vector2::zeros(),
+            link,
+            Nanos::from_secs(t0),
+        )?;
         Ok(Self {
             device,
             core,
@@ -132,7 +136,10 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
         if self.device.write(t, dt, &f).is_err() {
             self.counts.write_errors += 1;
         }
-        let books = self.books(reading.map(|r| (nanos(r.t), Vector2::new(r.position.x, r.position.y))), &out.force);
+        let books = self.books(
+            reading.map(|r| (nanos(r.t), Vector2::new(r.position.x, r.position.y))),
+            &out.force,
+        );
         let _ = self.out.books.publish(now, books);
     }
 

@@ -17,10 +17,10 @@ use nalgebra::{Vector2, Vector3};
 use teleop_control::wmr::WmrCommand;
 use teleop_sim::plant::{Joystick, JoystickInput, WallContact, WmrState};
 use teleop_sim::rng::Rng;
+use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::invalid;
 use teleop_sim::scenario::wmr::robot::Robot;
 use teleop_sim::scenario::wmr::teleop::{Config, Hand, hand_for};
-use teleop_sim::scenario::ScenarioError;
 use teleop_sim::sensor::Rangefinders;
 use teleop_sim::world::World;
 use teleop_topics::{

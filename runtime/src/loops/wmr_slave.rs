@@ -7,12 +7,12 @@
 //! only: read, tick, write; no allocation, lock or log after construction.
 
 use teleop_control::wmr::{
-    MasterToSlave, ObstacleForceParams, WmrCommand, WmrMeasurement, WmrMode, WmrScaling,
-    WmrSlave, WmrSlaveParams,
+    MasterToSlave, ObstacleForceParams, WmrCommand, WmrMeasurement, WmrMode, WmrScaling, WmrSlave,
+    WmrSlaveParams,
 };
 use teleop_drivers::traits::{BaseCommand, MobileBase, RangeFinder};
-use teleop_roles::wmr::{WmrLinkParams, WmrSlaveCore, WmrSlaveInputs, MAX_PACKETS};
 use teleop_roles::Nanos;
+use teleop_roles::wmr::{MAX_PACKETS, WmrLinkParams, WmrSlaveCore, WmrSlaveInputs};
 use teleop_topics::{Publisher, WmrDownSample, WmrSlaveBooks};
 
 use super::nanos;
@@ -201,7 +201,10 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
             WmrSlaveBooks {
                 reading_t_ns: odometry.map_or(0, |o| nanos(o.t)),
                 delta: [delta[0], delta[1]],
-                command: [command_value(&out.command)[0], command_value(&out.command)[1]],
+                command: [
+                    command_value(&out.command)[0],
+                    command_value(&out.command)[1],
+                ],
                 set_position: [set[0], set[1]],
                 storage: law.heading_storage(phi) + 0.5 * self.inertia * omega * omega,
                 energy: law.energy(),

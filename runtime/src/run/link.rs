@@ -156,7 +156,10 @@ fn emulated(node: &Node, plan: &LinkPlan, dir: Direction) -> Result<Box<dyn Pump
     };
     let t = ChannelTransport::new(params.clone(), dir.rng(seed)).map_err(e(dir.key()))?;
     let (up, down) = ("master_to_slave", "slave_to_master");
-    let (s2m, m2s) = (Some(&streams::SLAVE_FROM_MASTER), Some(&streams::MASTER_FROM_SLAVE));
+    let (s2m, m2s) = (
+        Some(&streams::SLAVE_FROM_MASTER),
+        Some(&streams::MASTER_FROM_SLAVE),
+    );
     match (plan.packets, dir) {
         (Packets::Uav, Direction::MasterToSlave) => {
             relay(node, up, Some(&streams::MASTER_TO_SLAVE), t, s2m)
@@ -196,7 +199,10 @@ fn zenoh_relay(node: &Node, plan: &LinkPlan, role: Role) -> Result<Box<dyn Pump>
             z.peer_timeout_s, z.connect, z.listen
         ));
     }
-    let (s2m, m2s) = (Some(&streams::SLAVE_FROM_MASTER), Some(&streams::MASTER_FROM_SLAVE));
+    let (s2m, m2s) = (
+        Some(&streams::SLAVE_FROM_MASTER),
+        Some(&streams::MASTER_FROM_SLAVE),
+    );
     match (plan.packets, role) {
         (Packets::Uav, Role::Master) => relay(
             node,

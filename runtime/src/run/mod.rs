@@ -61,7 +61,7 @@ impl Role {
         }
     }
 
-    fn runs(self, part: Role) -> bool {
+    pub(crate) fn runs(self, part: Role) -> bool {
         self == Role::All || self == part
     }
 }
@@ -166,7 +166,7 @@ pub struct RunResult {
     pub duration: f64,
 }
 
-type Handle<S> = JoinHandle<Result<LoopOutcome<S>, LoopFailure>>;
+pub(crate) type Handle<S> = JoinHandle<Result<LoopOutcome<S>, LoopFailure>>;
 
 /// Whether a slave starting with `role` and `start_at` begins in its hold
 /// state, awaiting the operator's deliberate re-engage (device button 1),
@@ -180,27 +180,31 @@ pub fn slave_starts_held(role: Role, start_at: Option<f64>) -> bool {
     role != Role::All && start_at.is_none()
 }
 
-fn settings(cfg: &RunConfig, t: &ThreadSpec) -> RtSettings {
+fn settings(rt: &crate::config::RtPart, t: &ThreadSpec) -> RtSettings {
     RtSettings {
         name: t.name.clone(),
         cpu: t.cpu,
         priority: t.priority,
-        lock_memory: cfg.rt.rt.lock_memory,
-        prefault_stack_bytes: cfg.rt.rt.prefault_stack_kib * 1024,
-        strict: cfg.rt.rt.strict,
+        lock_memory: rt.rt.lock_memory,
+        prefault_stack_bytes: rt.rt.prefault_stack_kib * 1024,
+        strict: rt.rt.strict,
     }
 }
 
-struct Spawner {
-    cfg: Arc<RunConfig>,
-    stop: Arc<AtomicBool>,
-    start_ns: u64,
-    end_ns: u64,
-    beats: Vec<(String, Heartbeat)>,
+/// Spawns the loop threads of a run on a common grid and keeps their
+/// heartbeats for the supervisor.
+pub(crate) struct Spawner {
+    pub(crate) rt: crate::config::RtPart,
+    pub(crate) stop: Arc<AtomicBool>,
+    pub(crate) start_ns: u64,
+    pub(crate) end_ns: u64,
+    pub(crate) beats: Vec<(String, Heartbeat)>,
 }
 
 impl Spawner {
-    fn spawn<L, F>(
+    /// Spawn loop `name` on `spec`'s thread every `period` s, its first
+    /// deadline `lead_ns` before the run's start.
+    pub(crate) fn spawn<L, F>(
         &mut self,
         name: &'static str,
         spec: &ThreadSpec,
@@ -216,14 +220,13 @@ impl Spawner {
         self.beats.push((name.to_owned(), hb.clone()));
         let spec = LoopSpec {
             name,
-            settings: settings(&self.cfg, spec),
+            settings: settings(&self.rt, spec),
             period_ns: (period * 1e9).round() as u64,
             spin_tail_ns: spec.spin_tail_us * 1000,
-            namespace: self.cfg.rt.rt.namespace.clone(),
+            namespace: self.rt.rt.namespace.clone(),
             start_ns: self.start_ns - lead_ns,
             end_ns: self.end_ns,
             stall: self
-                .cfg
                 .rt
                 .faults
                 .stall_of(name)
@@ -233,7 +236,8 @@ impl Spawner {
     }
 }
 
-fn join<S>(
+/// Wait for loop `name`'s thread and file its deadline report.
+pub(crate) fn join<S>(
     name: &'static str,
     h: Option<Handle<S>>,
     loops: &mut Vec<LoopRow>,
@@ -306,28 +310,13 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     let clock = MonotonicClock::new();
     // Time for every thread to set itself up before the common first
     // deadline.
-    let start_ns = match opts.start_at {
-        None => clock.now() + 300_000_000,
-        Some(at) => {
-            let real = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0.0, |d| d.as_secs_f64());
-            let ahead = at - real;
-            if ahead.is_nan() || ahead < 0.1 {
-                return Err(RunError::Link(format!(
-                    "--start-at {at:.3}: that is {:.3} s from now; the loops need at least 0.1 s to set up",
-                    ahead
-                )));
-            }
-            clock.now() + (ahead * 1e9) as u64
-        }
-    };
+    let start_ns = start_time(&clock, opts.start_at)?;
     let end_ns = start_ns + (opts.duration * 1e9) as u64;
     if let Some(r) = &relay {
         r.start(start_ns);
     }
     let mut sp = Spawner {
-        cfg: cfg.clone(),
+        rt: cfg.rt.clone(),
         stop: stop.clone(),
         start_ns,
         end_ns,
@@ -403,29 +392,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         })
         .transpose()?;
 
-    // Ready once every loop has run its first cycle; then the watchdog.
-    let beats: Vec<Heartbeat> = sp.beats.iter().map(|(_, b)| b.clone()).collect();
-    let sup_stop = Arc::new(AtomicBool::new(false));
-    let mut sup = None;
-    if !beats.is_empty() {
-        let until_start = Duration::from_nanos(start_ns.saturating_sub(clock.now()));
-        if supervisor::wait_first_beats(&beats, until_start + Duration::from_secs(5)).is_ok() {
-            let _ = supervisor::notify_ready();
-            sup = Some(
-                supervisor::spawn(sp.beats.clone(), sup_stop.clone()).map_err(RunError::Spawn)?,
-            );
-        }
-    } else {
-        let _ = supervisor::notify_ready();
-    }
-    // Wait for the end (or a signal); stop the supervisor just before the
-    // loops end so their last cycle is not taken for a stall.
-    let mut progress = RunProgress::new(opts.duration, recorded);
-    while !stop.load(Ordering::Relaxed) && clock.now() + 50_000_000 < end_ns {
-        std::thread::sleep(Duration::from_millis(20));
-        progress.tick(clock.now().saturating_sub(start_ns) as f64 * 1e-9);
-    }
-    progress.finish();
+    let (sup, sup_stop) = supervise_until_end(&sp, &clock, &stop, opts.duration, recorded)?;
     let interrupted = stop.load(Ordering::Relaxed);
     sup_stop.store(true, Ordering::Relaxed);
     let mut loops = Vec::new();
@@ -465,6 +432,65 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         interrupted,
         duration,
     })
+}
+
+/// The run's first deadline (`CLOCK_MONOTONIC` ns): `start_at` (Unix
+/// seconds, at least 0.1 s ahead), or 0.3 s from now, time for every
+/// thread to set itself up.
+pub(crate) fn start_time(clock: &MonotonicClock, start_at: Option<f64>) -> Result<u64, RunError> {
+    Ok(match start_at {
+        None => clock.now() + 300_000_000,
+        Some(at) => {
+            let real = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            let ahead = at - real;
+            if ahead.is_nan() || ahead < 0.1 {
+                return Err(RunError::Link(format!(
+                    "--start-at {at:.3}: that is {:.3} s from now; the loops need at least 0.1 s to set up",
+                    ahead
+                )));
+            }
+            clock.now() + (ahead * 1e9) as u64
+        }
+    })
+}
+
+/// Once every loop has run its first cycle, tell systemd and start the
+/// supervisor; then wait for the end or a signal (showing progress). The
+/// caller stops the supervisor (the returned flag) before joining.
+pub(crate) fn supervise_until_end(
+    sp: &Spawner,
+    clock: &MonotonicClock,
+    stop: &Arc<AtomicBool>,
+    duration: f64,
+    recorded: Option<Arc<std::sync::atomic::AtomicU64>>,
+) -> Result<(Option<JoinHandle<SupervisorReport>>, Arc<AtomicBool>), RunError> {
+    let (start_ns, end_ns) = (sp.start_ns, sp.end_ns);
+    // Ready once every loop has run its first cycle; then the watchdog.
+    let beats: Vec<Heartbeat> = sp.beats.iter().map(|(_, b)| b.clone()).collect();
+    let sup_stop = Arc::new(AtomicBool::new(false));
+    let mut sup = None;
+    if !beats.is_empty() {
+        let until_start = Duration::from_nanos(start_ns.saturating_sub(clock.now()));
+        if supervisor::wait_first_beats(&beats, until_start + Duration::from_secs(5)).is_ok() {
+            let _ = supervisor::notify_ready();
+            sup = Some(
+                supervisor::spawn(sp.beats.clone(), sup_stop.clone()).map_err(RunError::Spawn)?,
+            );
+        }
+    } else {
+        let _ = supervisor::notify_ready();
+    }
+    // Wait for the end (or a signal); stop the supervisor just before the
+    // loops end so their last cycle is not taken for a stall.
+    let mut progress = RunProgress::new(duration, recorded);
+    while !stop.load(Ordering::Relaxed) && clock.now() + 50_000_000 < end_ns {
+        std::thread::sleep(Duration::from_millis(20));
+        progress.tick(clock.now().saturating_sub(start_ns) as f64 * 1e-9);
+    }
+    progress.finish();
+    Ok((sup, sup_stop))
 }
 
 /// The `run` metadata record of an MCAP recording.

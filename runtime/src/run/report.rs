@@ -159,14 +159,14 @@ fn outcome_word(o: RtOutcome) -> &'static str {
 }
 
 /// The per-loop deadline table (Markdown).
-pub fn deadline_table(r: &RunResult) -> String {
+pub fn deadline_table(loops: &[LoopRow]) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
         "| loop | period | FIFO prio | CPU | cycles | missed | lateness p50 / p99 / p99.9 / max (µs) | compute p50 / p99 / max (µs) | compute p99 / period | steal | allocations: pool / system (warm-up, steady) |"
     );
     let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|");
-    for l in &r.loops {
+    for l in loops {
         let rep = &l.report;
         let st = &rep.stats;
         let us = |ns: u64| ns as f64 / 1e3;
@@ -235,7 +235,7 @@ pub fn write(
             ""
         }
     );
-    md.push_str(&deadline_table(r));
+    md.push_str(&deadline_table(&r.loops));
     let refused = refusals(&r.loops);
     if !refused.is_empty() {
         md.push_str("\nReal-time settings refused (the loops ran on without them):\n\n");

@@ -31,4 +31,3 @@ pub use loss::{LossModel, LossState};
 pub use model::{Channel, Delivery, SendOutcome};
 pub use params::{ChannelParams, MAX_CAPACITY};
 pub use stats::{ChannelStats, RunningStats};
-

@@ -9,8 +9,8 @@ use super::delay::DelaySampler;
 use super::loss::LossState;
 use super::params::ChannelParams;
 use super::stats::ChannelStats;
-use teleop_roles::SendTimer;
 use crate::rng::Rng;
+use teleop_roles::SendTimer;
 
 /// A packet copy handed to the receiver, with what the channel knows of it.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -19,3 +19,6 @@ pub fn watchdog() -> WatchdogParams {
 
 pub mod books;
 pub mod recorder;
+pub mod report;
+pub mod roles;
+pub mod run;

@@ -12,9 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use teleop_sim::scenario::wmr::teleop::{COLUMNS, Config};
 use teleop_sim::trace::Trace;
-use teleop_topics::{
-    LoopDiag, Node, Subscriber, WmrMasterBooks, WmrSlaveBooks, WmrTruth, streams,
-};
+use teleop_topics::{LoopDiag, Node, Subscriber, WmrMasterBooks, WmrSlaveBooks, WmrTruth, streams};
 
 use super::books::WmrBooks;
 use crate::executor::{Clock, MonotonicClock, Periodic};
@@ -31,6 +29,8 @@ const SLAVE_KEPT: usize = 128;
 /// What the recorder hands back.
 #[derive(Debug, Clone)]
 pub struct WmrRecording {
+    /// The trace's time zero (`CLOCK_MONOTONIC` ns).
+    pub origin_ns: u64,
     /// The trace (the simulator's WMR columns).
     pub trace: Trace,
     /// The energy books.
@@ -105,6 +105,7 @@ pub fn record(
         (streams::WMR_SLAVE.name, p.slave.stats().gaps),
     ]);
     Ok(WmrRecording {
+        origin_ns,
         trace: r.trace,
         books: r.books,
         truth: r.truths.back().copied(),

@@ -1,0 +1,214 @@
+//! The wiring of each WMR loop: which topics and drivers it gets, built
+//! inside its own thread (see [`crate::run::thread`]).
+
+use std::sync::Arc;
+
+use teleop_control::wmr::WmrMeasurement;
+use teleop_drivers::hil::{BaseOverTopics, RangesOverTopics};
+use teleop_drivers::lifecycle::Lifecycle;
+use teleop_drivers::select::AnyHaptic;
+use teleop_drivers::traits::{BaseMode, HapticDevice};
+use teleop_link::wire::{Direction, SampleKind};
+use teleop_roles::Nanos;
+use teleop_roles::wmr::WmrLinkParams;
+use teleop_topics::{Node, streams};
+
+use crate::config::WmrRunConfig;
+use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::loops::wmr_master::{WmrMasterCounts, WmrMasterLoop, WmrMasterPorts};
+use crate::loops::wmr_plant::{WmrPlantCounts, WmrPlantLoop};
+use crate::loops::wmr_slave::{WmrSlaveCounts, WmrSlaveLoop, WmrSlavePorts, WmrSlaveSettings};
+use crate::run::thread::RtLoop;
+
+fn e<E: core::fmt::Display>(what: &'static str) -> impl Fn(E) -> String {
+    move |err| format!("{what}: {err}")
+}
+
+impl RtLoop for WmrPlantLoop {
+    type Summary = WmrPlantCounts;
+    fn tick(&mut self, t: f64, _dt: f64) {
+        // The plant keeps its own time (late wake-ups integrated too).
+        WmrPlantLoop::tick(self, t);
+    }
+    fn safe_stop(&mut self, _t: f64) {}
+    fn summary(&self) -> WmrPlantCounts {
+        self.counts()
+    }
+}
+
+/// Build the WMR plant loop.
+pub fn plant(cfg: Arc<WmrRunConfig>) -> impl FnOnce(&Node, f64) -> Result<WmrPlantLoop, String> {
+    move |node, t0| {
+        WmrPlantLoop::new(&cfg.scenario, cfg.rt.rt.seed, node, t0).map_err(|err| err.to_string())
+    }
+}
+
+/// The link parameters of one side: its own send period (the channel
+/// model's) and the shared watchdog.
+fn link(send_period: f64) -> WmrLinkParams {
+    WmrLinkParams {
+        send_period: Nanos::from_secs(send_period),
+        watchdog: super::watchdog(),
+    }
+}
+
+/// What the WMR master loop hands back.
+#[derive(Debug, Clone)]
+pub struct WmrMasterSummary {
+    /// Its counts.
+    pub counts: WmrMasterCounts,
+    /// The feedback frames' counts.
+    pub link: ReceiverCounts,
+    /// Receptions accepted / refused by the master's gate.
+    pub accepted: u64,
+    /// Refused.
+    pub rejected: u64,
+}
+
+impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
+    type Summary = WmrMasterSummary;
+    fn tick(&mut self, t: f64, dt: f64) {
+        WmrMasterLoop::tick(self, t, dt);
+    }
+    fn safe_stop(&mut self, t: f64) {
+        WmrMasterLoop::safe_stop(self, t);
+    }
+    fn summary(&self) -> WmrMasterSummary {
+        let l = &self.law().stats().link;
+        WmrMasterSummary {
+            counts: self.counts(),
+            link: self.link(),
+            accepted: l.accepted,
+            rejected: l.duplicates + l.out_of_order + l.malformed + l.mode_mismatch,
+        }
+    }
+}
+
+/// Build the WMR master on the configured haptic backend (two axes of it).
+pub fn master(
+    cfg: Arc<WmrRunConfig>,
+    session: u64,
+) -> impl FnOnce(&Node, f64) -> Result<WmrMasterLoop<AnyHaptic>, String> {
+    move |node, t0| {
+        let s = &cfg.scenario;
+        let mut device = cfg
+            .rt
+            .backends
+            .haptic
+            .open(node)
+            .map_err(e("backends.haptic"))?;
+        device.configure().map_err(e("haptic device"))?;
+        device.activate().map_err(e("haptic device"))?;
+        let down = LinkReceiver::new(
+            node.subscriber(&streams::MASTER_FROM_SLAVE)
+                .map_err(e("master"))?,
+            Direction::Down,
+            SampleKind::WmrSetPoint,
+            session,
+        );
+        let ports = WmrMasterPorts {
+            up: node
+                .publisher(&streams::WMR_TO_SLAVE)
+                .map_err(e("master"))?,
+            books: node.publisher(&streams::WMR_MASTER).map_err(e("master"))?,
+        };
+        WmrMasterLoop::new(
+            s.mode,
+            s.master,
+            &s.scaling,
+            link(s.link.master_to_slave.send_period),
+            device,
+            down,
+            ports,
+            t0,
+            session,
+        )
+        .map_err(e("master"))
+    }
+}
+
+/// What the WMR slave loop hands back.
+#[derive(Debug, Clone)]
+pub struct WmrSlaveSummary {
+    /// Its counts.
+    pub counts: WmrSlaveCounts,
+    /// The `q(k)` frames' counts.
+    pub link: ReceiverCounts,
+    /// Receptions accepted by the slave's gate.
+    pub accepted: u64,
+    /// Refused.
+    pub rejected: u64,
+}
+
+impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
+    type Summary = WmrSlaveSummary;
+    fn tick(&mut self, t: f64, dt: f64) {
+        WmrSlaveLoop::tick(self, t, dt);
+    }
+    fn safe_stop(&mut self, t: f64) {
+        WmrSlaveLoop::safe_stop(self, t);
+    }
+    fn summary(&self) -> WmrSlaveSummary {
+        let l = &self.law().stats().link;
+        WmrSlaveSummary {
+            counts: self.counts(),
+            link: self.link(),
+            accepted: l.accepted,
+            rejected: l.duplicates + l.out_of_order + l.malformed + l.mode_mismatch,
+        }
+    }
+}
+
+/// The WMR slave loop on the plant's robot and sonars.
+pub type Slave = WmrSlaveLoop<BaseOverTopics, RangesOverTopics>;
+
+/// Build the WMR slave on the HIL base and sonar ring.
+pub fn slave(
+    cfg: Arc<WmrRunConfig>,
+    session: u64,
+) -> impl FnOnce(&Node, f64) -> Result<Slave, String> {
+    move |node, t0| {
+        let s = &cfg.scenario;
+        let b = &cfg.rt.backends;
+        let mode = if s.mode.is_dynamic() {
+            BaseMode::Dynamic
+        } else {
+            BaseMode::Kinematic
+        };
+        let mut base = BaseOverTopics::new(node, mode, &b.base).map_err(e("backends.base"))?;
+        base.configure().map_err(e("base"))?;
+        base.activate().map_err(e("base"))?;
+        let mut sonar = RangesOverTopics::new(node, &b.sonar).map_err(e("backends.sonar"))?;
+        sonar.configure().map_err(e("sonar"))?;
+        sonar.activate().map_err(e("sonar"))?;
+        let up = LinkReceiver::new(
+            node.subscriber(&streams::SLAVE_FROM_MASTER)
+                .map_err(e("slave"))?,
+            Direction::Up,
+            SampleKind::WmrSetPoint,
+            session,
+        );
+        let ports = WmrSlavePorts {
+            down: node
+                .publisher(&streams::WMR_TO_MASTER)
+                .map_err(e("slave"))?,
+            books: node.publisher(&streams::WMR_SLAVE).map_err(e("slave"))?,
+        };
+        let settings = WmrSlaveSettings {
+            mode: s.mode,
+            params: s.slave,
+            scaling: s.scaling,
+            field: s.obstacle_force,
+            link: link(s.link.slave_to_master.send_period),
+            // The sonar ring's own silence bound (backends.sonar.timeout).
+            sonar_timeout: b.sonar.timeout,
+            start: WmrMeasurement {
+                nu: 0.0,
+                omega: 0.0,
+                phi: s.start.phi,
+            },
+            inertia: s.wmr_dynamic.inertia,
+        };
+        WmrSlaveLoop::new(&settings, base, sonar, up, ports, t0, session).map_err(e("slave"))
+    }
+}

@@ -1,0 +1,177 @@
+//! One WMR run: the loops on their threads (or this process's role of
+//! them), the relay, the recorder; joined at the end.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use teleop_topics::open_node;
+
+use super::recorder::{WmrRecording, record};
+use super::roles::{self, WmrMasterSummary, WmrSlaveSummary};
+use crate::config::WmrRunConfig;
+use crate::executor::{Clock, MonotonicClock};
+use crate::loops::wmr_plant::WmrPlantCounts;
+use crate::run::link::{self, LinkPlan, LinkSummary};
+use crate::run::{
+    LoopRow, Role, RunError, Spawner, join, signals, start_time, supervise_until_end,
+};
+
+/// What `teleop run` of a WMR scenario was asked to do.
+#[derive(Debug, Clone)]
+pub struct WmrRunOptions {
+    /// The configuration.
+    pub cfg: Arc<WmrRunConfig>,
+    /// This process's role.
+    pub role: Role,
+    /// How long the loops run \[s\].
+    pub duration: f64,
+    /// The shared start (Unix seconds), see [`crate::run::RunOptions`].
+    pub start_at: Option<f64>,
+}
+
+/// Everything a WMR run produced.
+#[derive(Debug)]
+pub struct WmrRunResult {
+    /// The role run.
+    pub role: Role,
+    /// The loops this process ran.
+    pub loops: Vec<LoopRow>,
+    /// Plant counts, if it ran here.
+    pub plant: Option<WmrPlantCounts>,
+    /// Master summary, if it ran here.
+    pub master: Option<WmrMasterSummary>,
+    /// Slave summary, if it ran here.
+    pub slave: Option<WmrSlaveSummary>,
+    /// The recording, if this process recorded.
+    pub recording: Option<WmrRecording>,
+    /// The relays' counts, if this process relayed.
+    pub link: Option<LinkSummary>,
+    /// This process's session id.
+    pub session: u64,
+    /// Dead nodes cleaned when the loops' nodes were created.
+    pub cleaned_dead_nodes: u64,
+    /// Stopped by SIGINT/SIGTERM.
+    pub interrupted: bool,
+    /// Seconds the loops ran.
+    pub duration: f64,
+}
+
+/// Run `opts.role` of a WMR scenario for `opts.duration` s (or until a
+/// signal).
+pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
+    let cfg = &opts.cfg;
+    let role = opts.role;
+    let session = crate::link::session::draw().map_err(RunError::Link)?;
+    let stop = signals::stop_flag();
+    let link_stop = Arc::new(AtomicBool::new(false));
+    let relay = link::needs_relay(role)
+        .then(|| link::spawn(LinkPlan::wmr(cfg), role, link_stop.clone()))
+        .transpose()
+        .map_err(RunError::Link)?;
+    let clock = MonotonicClock::new();
+    let start_ns = start_time(&clock, opts.start_at)?;
+    let end_ns = start_ns + (opts.duration * 1e9) as u64;
+    if let Some(r) = &relay {
+        r.start(start_ns);
+    }
+    let mut sp = Spawner {
+        rt: cfg.rt.clone(),
+        stop: stop.clone(),
+        start_ns,
+        end_ns,
+        beats: Vec::new(),
+    };
+    let th = &cfg.rt.threads;
+    let lp = &cfg.scenario.loops;
+    // The plant leads by 20 ms and half a device period, as the UAV's:
+    // each controller reads the step its force (command) then acts over
+    // (the zero-order hold the PSPM books assume).
+    let plant = role
+        .runs(Role::Plant)
+        .then(|| {
+            sp.spawn(
+                "plant",
+                &th.plant,
+                lp.master,
+                20_000_000 + (lp.master * 0.5e9).round() as u64,
+                roles::plant(cfg.clone()),
+            )
+        })
+        .transpose()?;
+    let master = role
+        .runs(Role::Master)
+        .then(|| {
+            sp.spawn(
+                "master",
+                &th.master,
+                lp.master,
+                0,
+                roles::master(cfg.clone(), session),
+            )
+        })
+        .transpose()?;
+    let slave = role
+        .runs(Role::Slave)
+        .then(|| {
+            sp.spawn(
+                "slave",
+                &th.slave,
+                lp.slave,
+                0,
+                roles::slave(cfg.clone(), session),
+            )
+        })
+        .transpose()?;
+    let records = role.runs(Role::Recorder) && cfg.rt.rt.record;
+    let recorder_stop = Arc::new(AtomicBool::new(false));
+    let recorder = records
+        .then(|| {
+            let cfg = cfg.clone();
+            let stop = recorder_stop.clone();
+            std::thread::Builder::new()
+                .name("tp-recorder".into())
+                .spawn(move || {
+                    let node = open_node(&cfg.rt.rt.namespace, "recorder")
+                        .map_err(|e| format!("recorder: {e}"))?;
+                    record(&node, &cfg.scenario, start_ns, end_ns, &stop)
+                })
+                .map_err(RunError::Spawn)
+        })
+        .transpose()?;
+    let (sup, sup_stop) = supervise_until_end(&sp, &clock, &stop, opts.duration, None)?;
+    let interrupted = stop.load(Ordering::Relaxed);
+    sup_stop.store(true, Ordering::Relaxed);
+    let mut loops = Vec::new();
+    let mut cleaned = 0;
+    let plant = join("plant", plant, &mut loops, &mut cleaned)?;
+    let master = join("master", master, &mut loops, &mut cleaned)?;
+    let slave = join("slave", slave, &mut loops, &mut cleaned)?;
+    std::thread::sleep(Duration::from_millis(50));
+    recorder_stop.store(true, Ordering::Relaxed);
+    link_stop.store(true, Ordering::Relaxed);
+    let link = relay.and_then(link::LinkThread::join);
+    let recording = match recorder {
+        Some(h) => Some(
+            h.join()
+                .map_err(|_| RunError::Panicked("recorder"))?
+                .map_err(RunError::Recorder)?,
+        ),
+        None => None,
+    };
+    let _ = sup.and_then(|h| h.join().ok());
+    let duration = clock.now().min(end_ns).saturating_sub(start_ns) as f64 * 1e-9;
+    Ok(WmrRunResult {
+        role,
+        loops,
+        plant,
+        master,
+        slave,
+        recording,
+        link,
+        session,
+        cleaned_dead_nodes: cleaned,
+        interrupted,
+        duration,
+    })
+}
