@@ -42,6 +42,12 @@ impl Amplifier {
         }
     }
 
+    /// The same amplifier holding each command `hold` seconds.
+    pub fn with_hold(mut self, hold: f64) -> Self {
+        self.hold = hold;
+        self
+    }
+
     /// The command `seq` taken at `t` (seconds): its force if the device
     /// accepted it, `None` if it refused it (then it pushes nothing).
     pub fn take(&mut self, t: f64, seq: u64, force: Option<Vector3<f64>>) {

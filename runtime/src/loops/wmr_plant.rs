@@ -38,6 +38,16 @@ use super::{nanos, v3};
 /// slave periods, ten times the slave's own odometry timeout.
 pub const COMMAND_TIMEOUT: f64 = 0.1;
 
+/// How long the WMR device's amplifier holds a force command no newer
+/// one renews \[s\]. The WMR master's law books a held force over the
+/// whole interval to its next tick and, unlike the UAV's
+/// `HapticMaster::release`, books no release: a force dropped earlier is
+/// energy its books invent (seen: −1.2 mJ of storage margin over 8 s on
+/// this host with the UAV's 2.5-period hold). 50 ms covers the worst
+/// stall seen here with three builds sharing the two cores (30 ms) and
+/// bounds how long a hung servo pushes on the hand.
+pub const WMR_AMPLIFIER_HOLD: f64 = 0.05;
+
 /// What the WMR plant counted (its safe reactions to bad or missing input).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct WmrPlantCounts {
@@ -68,6 +78,7 @@ pub struct WmrPlantLoop {
     sonar: Rangefinders,
     contact: WallContact,
     kinematic: bool,
+    start: f64,
     force_limit: f64,
     t0: f64,
     dt: f64,
@@ -96,12 +107,19 @@ pub struct WmrPlantLoop {
 }
 
 impl WmrPlantLoop {
-    /// The plant of `cfg` starting at `t0` (seconds of `CLOCK_MONOTONIC`;
-    /// the operator's script counts from it), stepped every
+    /// The plant of `cfg` starting at `t0` (seconds of `CLOCK_MONOTONIC`),
+    /// the operator's script counting from the run's `start`, stepped every
     /// `cfg.loops.master` seconds; `seed` draws the sonar noise and the
     /// random operator as the simulator does for the same seed.
-    pub fn new(cfg: &Config, seed: u64, node: &Node, t0: f64) -> Result<Self, PlantError> {
+    pub fn new(
+        cfg: &Config,
+        seed: u64,
+        node: &Node,
+        t0: f64,
+        start: f64,
+    ) -> Result<Self, PlantError> {
         let c = PlantError::Config;
+        let run_start = start;
         let stick = Joystick::new(cfg.joystick).map_err(|e| c(invalid("joystick", e)))?;
         let start = WmrState {
             x: cfg.start.x,
@@ -131,6 +149,7 @@ impl WmrPlantLoop {
             sonar,
             contact,
             kinematic: !cfg.mode.is_dynamic(),
+            start: run_start,
             force_limit: cfg.master.force_limit,
             t0,
             dt,
@@ -138,7 +157,7 @@ impl WmrPlantLoop {
             robot_every: (dts / dt).round().max(1.0) as u64,
             step: 0,
             world_t: t0 - dt,
-            amplifier: Amplifier::new(dt),
+            amplifier: Amplifier::new(dt).with_hold(WMR_AMPLIFIER_HOLD),
             command: Vector2::zeros(),
             command_at: None,
             contact_delta: Vector2::zeros(),
@@ -209,7 +228,14 @@ impl WmrPlantLoop {
     fn step(&mut self, at: f64, tau: &Vector2<f64>) {
         let rel = at - self.t0;
         let (q, qd) = (self.stick.q(), self.stick.qd());
-        self.human = self.hand.force(rel, self.robot.state(), &q, &qd);
+        // The operator's script counts from the run's start, when the
+        // master first pushes back: before it the hand rests.
+        let script = at - self.start;
+        self.human = if script >= 0.0 {
+            self.hand.force(script, self.robot.state(), &q, &qd)
+        } else {
+            Vector2::zeros()
+        };
         if self.step % self.robot_every == 0 {
             self.robot_step(at, rel);
         }
@@ -324,7 +350,7 @@ impl WmrPlantLoop {
                 accel: [self.accel[0], self.accel[1]],
                 distance: self.distance,
                 min_distance: self.min_distance,
-                route_finished_ns: finished.map_or(0, |f| nanos(self.t0 + f).max(1)),
+                route_finished_ns: finished.map_or(0, |f| nanos(self.start + f).max(1)),
                 engaged: u32::from(self.human != Vector2::zeros()),
                 refused_steps: self.counts.failed_steps.min(u64::from(u32::MAX)) as u32,
                 ..Default::default()

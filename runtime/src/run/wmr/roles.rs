@@ -37,9 +37,15 @@ impl RtLoop for WmrPlantLoop {
 }
 
 /// Build the WMR plant loop.
-pub fn plant(cfg: Arc<WmrRunConfig>) -> impl FnOnce(&Node, f64) -> Result<WmrPlantLoop, String> {
+/// Build the WMR plant loop; `lead` \[s\]: how long before the run's
+/// start its first step is.
+pub fn plant(
+    cfg: Arc<WmrRunConfig>,
+    lead: f64,
+) -> impl FnOnce(&Node, f64) -> Result<WmrPlantLoop, String> {
     move |node, t0| {
-        WmrPlantLoop::new(&cfg.scenario, cfg.rt.rt.seed, node, t0).map_err(|err| err.to_string())
+        WmrPlantLoop::new(&cfg.scenario, cfg.rt.rt.seed, node, t0, t0 + lead)
+            .map_err(|err| err.to_string())
     }
 }
 

@@ -87,6 +87,7 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
     // The plant leads by 20 ms and half a device period, as the UAV's:
     // each controller reads the step its force (command) then acts over
     // (the zero-order hold the PSPM books assume).
+    let lead = 20_000_000 + (lp.master * 0.5e9).round() as u64;
     let plant = role
         .runs(Role::Plant)
         .then(|| {
@@ -94,8 +95,8 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
                 "plant",
                 &th.plant,
                 lp.master,
-                20_000_000 + (lp.master * 0.5e9).round() as u64,
-                roles::plant(cfg.clone()),
+                lead,
+                roles::plant(cfg.clone(), lead as f64 * 1e-9),
             )
         })
         .transpose()?;
