@@ -21,9 +21,11 @@ impl Nanos {
         Nanos((t * NANOS_PER_SEC as f64).round().max(0.0) as u64)
     }
 
-    /// In seconds (for the laws, which are written in SI units).
+    /// In seconds (for the laws, which are written in SI units); correctly
+    /// rounded, so a period of `1_000_000` ns is exactly the `0.001` a
+    /// config file says.
     pub fn secs(self) -> f64 {
-        self.0 as f64 * 1e-9
+        self.0 as f64 / NANOS_PER_SEC as f64
     }
 
     /// `self − earlier`, or 0 if `earlier` is later.

@@ -48,7 +48,9 @@ fn each_wmr_mode_runs_in_real_time_and_agrees_with_the_simulator() {
     let mut lines = Vec::new();
     for name in MODES {
         let info = teleop_sim::scenario::find(name).unwrap();
-        let sim = (info.run)(Some(&overrides), 1, &mut |_| {}).unwrap().summary;
+        let sim = (info.run)(Some(&overrides), 1, &mut |_| {})
+            .unwrap()
+            .summary;
         let sim: serde_json::Value = serde_json::from_str(&sim.to_json()).unwrap();
         let dir = scratch("wmr", name);
         let config = dir.join("run.toml");
@@ -88,12 +90,22 @@ fn each_wmr_mode_runs_in_real_time_and_agrees_with_the_simulator() {
             ("device_travel_used", 0.1),
         ] {
             let (a, b) = (value(&sim, c), value(&rt, c));
-            assert!((a - b).abs() <= bound, "{name} {c}: sim {a} rt {b} (bound {bound})\n{text}");
+            assert!(
+                (a - b).abs() <= bound,
+                "{name} {c}: sim {a} rt {b} (bound {bound})\n{text}"
+            );
             lines.push(format!("{name} {c}: sim {a:.6} rt {b:.6}"));
         }
-        let acc = |s: &serde_json::Value| s["packets"]["master_to_slave"]["accepted"].as_f64().unwrap();
+        let acc = |s: &serde_json::Value| {
+            s["packets"]["master_to_slave"]["accepted"]
+                .as_f64()
+                .unwrap()
+        };
         let (a, b) = (acc(&sim), acc(&rt));
-        assert!((b / a - 1.0).abs() < 0.25, "{name} accepted q(k): sim {a} rt {b}\n{text}");
+        assert!(
+            (b / a - 1.0).abs() < 0.25,
+            "{name} accepted q(k): sim {a} rt {b}\n{text}"
+        );
         lines.push(format!("{name} accepted q(k): sim {a} rt {b}"));
     }
     println!("{}", lines.join("\n"));

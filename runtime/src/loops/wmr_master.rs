@@ -7,6 +7,7 @@
 //! tick, write; it allocates, locks and logs nothing after construction.
 
 use nalgebra::{Vector2, Vector3};
+use teleop_control::watchdog::LinkState;
 use teleop_control::wmr::{SlaveToMaster, WmrMaster, WmrMasterParams, WmrMode, WmrScaling};
 use teleop_drivers::traits::HapticDevice;
 use teleop_roles::Nanos;
@@ -20,6 +21,17 @@ use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 /// The device's first button: the operator's deliberate re-engage after a
 /// link loss (as the UAV master's).
 const REENGAGE_BUTTON: u32 = 1;
+
+/// The watchdog's state as the books' code (0 engaged, 1 holding, 2
+/// landing, 3 awaiting re-engage), as `master/state` has it.
+pub fn link_code(s: LinkState) -> u32 {
+    match s {
+        LinkState::Engaged => 0,
+        LinkState::Holding => 1,
+        LinkState::Landing => 2,
+        LinkState::AwaitingReengage => 3,
+    }
+}
 
 /// What the WMR master counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -117,15 +129,19 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
             self.echo.accepted(&r.packet, r.received_ns);
         }
         let now = nanos(t);
-        let reengage = self.inputs.reading.is_some_and(|r| r.reengage);
-        for _ in 0..out.sends {
+        for p in out.sends.as_slice() {
             let sample = WmrUpSample {
                 link: self.echo.link(self.session, now),
-                sample: out.packet.q,
-                energy: out.packet.energy,
+                sample: p.q,
+                energy: p.energy,
                 origin_t_ns: reading.map_or(0, |r| nanos(r.t)),
-                law_flags: out.packet.flags.0,
-                flags: if reengage { flags::REENGAGE } else { 0 },
+                law_flags: p.flags.0,
+                // The operator's re-engage also as the wire's own flag.
+                flags: if p.flags.reengage() {
+                    flags::REENGAGE
+                } else {
+                    0
+                },
                 ..Default::default()
             };
             if self.out.up.publish(now, sample).is_ok() {
@@ -136,36 +152,25 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
         if self.device.write(t, dt, &f).is_err() {
             self.counts.write_errors += 1;
         }
-        let books = self.books(
-            reading.map(|r| (nanos(r.t), Vector2::new(r.position.x, r.position.y))),
-            &out.force,
-        );
-        let _ = self.out.books.publish(now, books);
-    }
-
-    /// The books the recorder's energy checks need.
-    fn books(&self, reading: Option<(u64, Vector2<f64>)>, force: &Vector2<f64>) -> WmrMasterBooks {
-        let law = self.core.law();
-        let p = law.pspm();
-        let ybar = law.set_position();
-        let (reading_t_ns, q) = reading.unwrap_or((0, Vector2::zeros()));
-        let st = |i: usize| p[i].stats();
-        WmrMasterBooks {
-            reading_t_ns,
-            force: [force[0], force[1]],
-            ybar: [ybar[0], ybar[1]],
-            energy: law.energy(),
-            spring: law.spring_energy(&q),
-            energy_in: [st(0).energy_in, st(1).energy_in],
-            energy_out: [st(0).energy_out, st(1).energy_out],
-            pending: [p[0].pending_dissipation(), p[1].pending_dissipation()],
-            deficit: [st(0).deficit, st(1).deficit],
-            modulated: [st(0).modulated, st(1).modulated],
-            saturations: law.stats().saturations,
-            bad_readings: self.counts.bad_readings,
+        let st = &out.state;
+        let books = WmrMasterBooks {
+            reading_t_ns: reading.map_or(0, |r| nanos(r.t)),
+            force: [st.force[0], st.force[1]],
+            ybar: [st.set_position[0], st.set_position[1]],
+            energy: st.energy,
+            spring: st.spring_energy,
+            energy_in: st.energy_in,
+            energy_out: st.energy_out,
+            pending: st.pending_dissipation,
+            deficit: [st.deficit, 0.0],
+            modulated: st.modulated,
+            saturations: st.saturations,
+            bad_readings: st.counts.bad_readings,
+            link_state: link_code(st.link),
             reading_ok: u32::from(reading.is_some()),
             ..Default::default()
-        }
+        };
+        let _ = self.out.books.publish(now, books);
     }
 
     /// Zero force and the device deactivated (the end of a run, or a stop).
@@ -177,6 +182,11 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
     /// The law (for the report).
     pub fn law(&self) -> &WmrMaster {
         self.core.law()
+    }
+
+    /// The core's counts (packets received, accepted, refused).
+    pub fn core_counts(&self) -> teleop_roles::wmr::WmrCounts {
+        self.core.counts()
     }
 
     /// The counts so far.

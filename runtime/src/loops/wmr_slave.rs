@@ -166,54 +166,48 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
             self.echo.accepted(&r.packet, r.received_ns);
         }
         let now = nanos(t);
-        for _ in 0..out.sends {
+        for p in out.sends.as_slice() {
             let sample = WmrDownSample {
                 link: self.echo.link(self.session, now),
-                sample: out.packet.signal,
-                energy: out.packet.energy,
+                sample: p.signal,
+                energy: p.energy,
                 origin_t_ns: odometry.map_or(0, |o| nanos(o.t)),
-                law_flags: out.packet.flags.0,
+                law_flags: p.flags.0,
                 ..Default::default()
             };
             if self.out.down.publish(now, sample).is_ok() {
                 self.counts.sent += 1;
             }
         }
-        let command = base_command(&out.command);
-        if self.base.write(t, dt, &command).is_err() {
+        if self.base.write(t, dt, &base_command(&out.command)).is_err() {
             self.counts.write_errors += 1;
         }
-        let delta = out.state.delta;
+        let st = &out.state;
         if let Some(o) = odometry {
             // The rendered torque's work over the last step: δ_ω held from
             // the previous tick (the environment work of (3.14)).
             if let Some((phi, d_omega)) = self.last {
                 self.env_work += d_omega * (o.phi - phi);
             }
-            self.last = Some((o.phi, delta[1]));
+            self.last = Some((o.phi, st.delta[1]));
         }
-        let law = self.core.law();
-        let (phi, omega) = odometry.map_or((f64::NAN, f64::NAN), |o| (o.phi, o.omega));
-        let pspm = law.heading_pspm_stats();
-        let set = law.set_position();
+        let omega = odometry.map_or(0.0, |o| o.omega);
         let _ = self.out.books.publish(
             now,
             WmrSlaveBooks {
                 reading_t_ns: odometry.map_or(0, |o| nanos(o.t)),
-                delta: [delta[0], delta[1]],
-                command: [
-                    command_value(&out.command)[0],
-                    command_value(&out.command)[1],
-                ],
-                set_position: [set[0], set[1]],
-                storage: law.heading_storage(phi) + 0.5 * self.inertia * omega * omega,
-                energy: law.energy(),
-                pending: law.pending_dissipation(phi),
-                deficit: pspm.map_or(0.0, |s| s.deficit),
+                delta: [st.delta[0], st.delta[1]],
+                command: [st.command[0], st.command[1]],
+                set_position: [st.set_position[0], st.set_position[1]],
+                storage: st.heading_storage + 0.5 * self.inertia * omega * omega,
+                energy: st.energy,
+                pending: st.pending_dissipation,
+                deficit: st.deficit,
                 env_work: self.env_work,
-                modulated: pspm.map_or(0, |s| s.modulated),
-                bad_readings: self.counts.bad_readings,
-                stopped: u32::from(out.state.stopped),
+                modulated: st.modulated,
+                bad_readings: st.counts.bad_readings,
+                link_state: super::wmr_master::link_code(st.link),
+                stopped: u32::from(st.stopped),
                 ..Default::default()
             },
         );
@@ -241,6 +235,11 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
         self.core.law()
     }
 
+    /// The core's counts (packets received, accepted, refused).
+    pub fn core_counts(&self) -> teleop_roles::wmr::WmrCounts {
+        self.core.counts()
+    }
+
     /// The counts so far.
     pub fn counts(&self) -> WmrSlaveCounts {
         self.counts
@@ -250,11 +249,6 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
     pub fn link(&self) -> ReceiverCounts {
         self.up.counts()
     }
-}
-
-fn command_value(c: &WmrCommand) -> [f64; 2] {
-    let v = c.value();
-    [v[0], v[1]]
 }
 
 /// The core's command as the base's.

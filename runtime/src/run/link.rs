@@ -113,16 +113,14 @@ impl LinkPlan {
         }
     }
 
-    /// The link of a WMR run: the scenario's channel model; its
-    /// watchdog's hold time is the slave core's
-    /// ([`crate::run::wmr::watchdog`]).
+    /// The link of a WMR run: the scenario's channel model and watchdog.
     pub fn wmr(cfg: &WmrRunConfig) -> Self {
         Self {
             rt: cfg.rt.clone(),
             up: cfg.scenario.link.master_to_slave.clone(),
             down: cfg.scenario.link.slave_to_master.clone(),
             cut: None,
-            hold: crate::run::wmr::watchdog().hold_after,
+            hold: cfg.scenario.watchdog.hold_after,
             packets: Packets::Wmr,
         }
     }

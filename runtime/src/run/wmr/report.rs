@@ -99,6 +99,7 @@ pub fn outcome(cfg: &WmrRunConfig, r: &WmrRunResult) -> Option<Outcome> {
         summary,
         figures: figures(&cfg.name, s, s.mode),
         tape: None,
+        cores: Vec::new(),
     })
 }
 

@@ -11,6 +11,7 @@ use teleop_drivers::traits::{BaseMode, HapticDevice};
 use teleop_link::wire::{Direction, SampleKind};
 use teleop_roles::Nanos;
 use teleop_roles::wmr::WmrLinkParams;
+use teleop_sim::scenario::wmr::teleop::SONAR_SILENT_PERIODS;
 use teleop_topics::{Node, streams};
 
 use crate::config::WmrRunConfig;
@@ -50,11 +51,13 @@ pub fn plant(
 }
 
 /// The link parameters of one side: its own send period (the channel
-/// model's) and the shared watchdog.
-fn link(send_period: f64) -> WmrLinkParams {
+/// model's), the scenario's watchdog, and whether it starts held (see
+/// [`crate::run::slave_starts_held`]).
+fn link(cfg: &WmrRunConfig, send_period: f64, held_at_start: bool) -> WmrLinkParams {
     WmrLinkParams {
         send_period: Nanos::from_secs(send_period),
-        watchdog: super::watchdog(),
+        watchdog: cfg.scenario.watchdog,
+        held_at_start,
     }
 }
 
@@ -80,12 +83,12 @@ impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
         WmrMasterLoop::safe_stop(self, t);
     }
     fn summary(&self) -> WmrMasterSummary {
-        let l = &self.law().stats().link;
+        let c = self.core_counts();
         WmrMasterSummary {
             counts: self.counts(),
             link: self.link(),
-            accepted: l.accepted,
-            rejected: l.duplicates + l.out_of_order + l.malformed + l.mode_mismatch,
+            accepted: c.accepted,
+            rejected: c.rejected,
         }
     }
 }
@@ -122,7 +125,7 @@ pub fn master(
             s.mode,
             s.master,
             &s.scaling,
-            link(s.link.master_to_slave.send_period),
+            link(&cfg, s.link.master_to_slave.send_period, false),
             device,
             down,
             ports,
@@ -155,12 +158,12 @@ impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
         WmrSlaveLoop::safe_stop(self, t);
     }
     fn summary(&self) -> WmrSlaveSummary {
-        let l = &self.law().stats().link;
+        let c = self.core_counts();
         WmrSlaveSummary {
             counts: self.counts(),
             link: self.link(),
-            accepted: l.accepted,
-            rejected: l.duplicates + l.out_of_order + l.malformed + l.mode_mismatch,
+            accepted: c.accepted,
+            rejected: c.rejected,
         }
     }
 }
@@ -168,9 +171,11 @@ impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
 /// The WMR slave loop on the plant's robot and sonars.
 pub type Slave = WmrSlaveLoop<BaseOverTopics, RangesOverTopics>;
 
-/// Build the WMR slave on the HIL base and sonar ring.
+/// Build the WMR slave on the HIL base and sonar ring; `held`: it starts
+/// in its hold state, awaiting the operator's re-engage.
 pub fn slave(
     cfg: Arc<WmrRunConfig>,
+    held: bool,
     session: u64,
 ) -> impl FnOnce(&Node, f64) -> Result<Slave, String> {
     move |node, t0| {
@@ -205,9 +210,9 @@ pub fn slave(
             params: s.slave,
             scaling: s.scaling,
             field: s.obstacle_force,
-            link: link(s.link.slave_to_master.send_period),
-            // The sonar ring's own silence bound (backends.sonar.timeout).
-            sonar_timeout: b.sonar.timeout,
+            link: link(&cfg, s.link.slave_to_master.send_period, held),
+            // As the simulator: silent after five of the ring's periods.
+            sonar_timeout: SONAR_SILENT_PERIODS / s.sonar.rate,
             start: WmrMeasurement {
                 nu: 0.0,
                 omega: 0.0,

@@ -120,7 +120,11 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
                 &th.slave,
                 lp.slave,
                 0,
-                roles::slave(cfg.clone(), session),
+                roles::slave(
+                    cfg.clone(),
+                    crate::run::slave_starts_held(role, opts.start_at),
+                    session,
+                ),
             )
         })
         .transpose()?;
