@@ -236,7 +236,7 @@ impl WmrPlantLoop {
         } else {
             Vector2::zeros()
         };
-        if self.step % self.robot_every == 0 {
+        if self.step.is_multiple_of(self.robot_every) {
             self.robot_step(at, rel);
         }
         self.step += 1;
