@@ -401,20 +401,7 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
     let master = join("master", master, &mut loops, &mut cleaned)?;
     let vp = join("virtual_point", vp, &mut loops, &mut cleaned)?;
     let flight = join("flight", flight, &mut loops, &mut cleaned)?;
-    let _ = supervisor::notify_stopping();
-    // Let the last samples reach the recorder, then stop it.
-    std::thread::sleep(Duration::from_millis(50));
-    recorder_stop.store(true, Ordering::Relaxed);
-    link_stop.store(true, Ordering::Relaxed);
-    let link = relay.and_then(link::LinkThread::join);
-    let recording = match recorder {
-        Some(h) => Some(
-            h.join()
-                .map_err(|_| RunError::Panicked("recorder"))?
-                .map_err(RunError::Recorder)?,
-        ),
-        None => None,
-    };
+    let (link, recording) = wind_down(&recorder_stop, &link_stop, relay, recorder)?;
     let supervisor = sup.and_then(|h| h.join().ok());
     let duration = clock.now().min(end_ns).saturating_sub(start_ns) as f64 * 1e-9;
     Ok(RunResult {
@@ -491,6 +478,30 @@ pub(crate) fn supervise_until_end(
     }
     progress.finish();
     Ok((sup, sup_stop))
+}
+
+/// After the loops have joined: tell systemd, let the last samples reach
+/// the recorder, stop it and the relay, and collect both.
+pub(crate) fn wind_down<R>(
+    recorder_stop: &AtomicBool,
+    link_stop: &AtomicBool,
+    relay: Option<link::LinkThread>,
+    recorder: Option<JoinHandle<Result<R, String>>>,
+) -> Result<(Option<link::LinkSummary>, Option<R>), RunError> {
+    let _ = supervisor::notify_stopping();
+    std::thread::sleep(Duration::from_millis(50));
+    recorder_stop.store(true, Ordering::Relaxed);
+    link_stop.store(true, Ordering::Relaxed);
+    let link = relay.and_then(link::LinkThread::join);
+    let recording = match recorder {
+        Some(h) => Some(
+            h.join()
+                .map_err(|_| RunError::Panicked("recorder"))?
+                .map_err(RunError::Recorder)?,
+        ),
+        None => None,
+    };
+    Ok((link, recording))
 }
 
 /// The `run` metadata record of an MCAP recording.

@@ -45,6 +45,28 @@ pub fn plant(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<PlantLoop
     }
 }
 
+/// The master side's devices: the configured haptic device, active, and
+/// the feedback frames of `kind` that the link delivers, the round trips
+/// measured for this process's `session`.
+pub fn haptic_and_feedback(
+    backend: &teleop_drivers::select::HapticBackend,
+    node: &Node,
+    kind: SampleKind,
+    session: u64,
+) -> Result<(teleop_drivers::select::AnyHaptic, LinkReceiver), String> {
+    let mut device = backend.open(node).map_err(e("backends.haptic"))?;
+    device.configure().map_err(e("haptic device"))?;
+    device.activate().map_err(e("haptic device"))?;
+    let down = LinkReceiver::new(
+        node.subscriber(&streams::MASTER_FROM_SLAVE)
+            .map_err(e("master"))?,
+        Direction::Down,
+        kind,
+        session,
+    );
+    Ok((device, down))
+}
+
 /// What the master loop hands back.
 #[derive(Debug, Clone)]
 pub struct MasterSummary {
@@ -104,21 +126,8 @@ pub fn master(
 ) -> impl FnOnce(&Node, f64) -> Result<MasterLoop<teleop_drivers::select::AnyHaptic>, String> {
     move |node, t0| {
         let s = &cfg.scenario;
-        let mut device = cfg
-            .rt
-            .backends
-            .haptic
-            .open(node)
-            .map_err(e("backends.haptic"))?;
-        device.configure().map_err(e("haptic device"))?;
-        device.activate().map_err(e("haptic device"))?;
-        let down = LinkReceiver::new(
-            node.subscriber(&streams::MASTER_FROM_SLAVE)
-                .map_err(e("master"))?,
-            Direction::Down,
-            SampleKind::Feedback,
-            session,
-        );
+        let (device, down) =
+            haptic_and_feedback(&cfg.rt.backends.haptic, node, SampleKind::Feedback, session)?;
         MasterLoop::new(
             s.master,
             s.watchdog,

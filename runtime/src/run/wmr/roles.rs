@@ -100,21 +100,12 @@ pub fn master(
 ) -> impl FnOnce(&Node, f64) -> Result<WmrMasterLoop<AnyHaptic>, String> {
     move |node, t0| {
         let s = &cfg.scenario;
-        let mut device = cfg
-            .rt
-            .backends
-            .haptic
-            .open(node)
-            .map_err(e("backends.haptic"))?;
-        device.configure().map_err(e("haptic device"))?;
-        device.activate().map_err(e("haptic device"))?;
-        let down = LinkReceiver::new(
-            node.subscriber(&streams::MASTER_FROM_SLAVE)
-                .map_err(e("master"))?,
-            Direction::Down,
+        let (device, down) = crate::run::roles::haptic_and_feedback(
+            &cfg.rt.backends.haptic,
+            node,
             SampleKind::WmrSetPoint,
             session,
-        );
+        )?;
         let ports = WmrMasterPorts {
             up: node
                 .publisher(&streams::WMR_TO_SLAVE)

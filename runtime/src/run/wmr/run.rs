@@ -3,7 +3,6 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 use teleop_topics::open_node;
 
@@ -14,7 +13,7 @@ use crate::executor::{Clock, MonotonicClock};
 use crate::loops::wmr_plant::WmrPlantCounts;
 use crate::run::link::{self, LinkPlan, LinkSummary};
 use crate::run::{
-    LoopRow, Role, RunError, Spawner, join, signals, start_time, supervise_until_end,
+    LoopRow, Role, RunError, Spawner, join, signals, start_time, supervise_until_end, wind_down,
 };
 
 /// What `teleop run` of a WMR scenario was asked to do.
@@ -152,18 +151,7 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
     let plant = join("plant", plant, &mut loops, &mut cleaned)?;
     let master = join("master", master, &mut loops, &mut cleaned)?;
     let slave = join("slave", slave, &mut loops, &mut cleaned)?;
-    std::thread::sleep(Duration::from_millis(50));
-    recorder_stop.store(true, Ordering::Relaxed);
-    link_stop.store(true, Ordering::Relaxed);
-    let link = relay.and_then(link::LinkThread::join);
-    let recording = match recorder {
-        Some(h) => Some(
-            h.join()
-                .map_err(|_| RunError::Panicked("recorder"))?
-                .map_err(RunError::Recorder)?,
-        ),
-        None => None,
-    };
+    let (link, recording) = wind_down(&recorder_stop, &link_stop, relay, recorder)?;
     let _ = sup.and_then(|h| h.join().ok());
     let duration = clock.now().min(end_ns).saturating_sub(start_ns) as f64 * 1e-9;
     Ok(WmrRunResult {
