@@ -297,31 +297,21 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
         _ => None,
     };
     let recorded = sink.as_ref().and_then(TopicSink::messages_counter);
-    // One session per process start, drawn once here, before any loop.
-    let session = crate::link::session::draw().map_err(RunError::Link)?;
-    let stop = signals::stop_flag();
-    // The link first: a Zenoh session that cannot open stops the run
-    // before any loop starts.
-    let link_stop = Arc::new(AtomicBool::new(false));
-    let relay = link::needs_relay(opts.role)
-        .then(|| link::spawn(link::LinkPlan::uav(cfg), opts.role, link_stop.clone()))
-        .transpose()
-        .map_err(RunError::Link)?;
-    let clock = MonotonicClock::new();
-    // Time for every thread to set itself up before the common first
-    // deadline.
-    let start_ns = start_time(&clock, opts.start_at)?;
-    let end_ns = start_ns + (opts.duration * 1e9) as u64;
-    if let Some(r) = &relay {
-        r.start(start_ns);
-    }
-    let mut sp = Spawner {
-        rt: cfg.rt.clone(),
-        stop: stop.clone(),
-        start_ns,
-        end_ns,
-        beats: Vec::new(),
-    };
+    let Launch {
+        session,
+        stop,
+        link_stop,
+        relay,
+        clock,
+        mut sp,
+    } = launch(
+        &cfg.rt,
+        link::LinkPlan::uav(cfg),
+        opts.role,
+        opts.start_at,
+        opts.duration,
+    )?;
+    let (start_ns, end_ns) = (sp.start_ns, sp.end_ns);
     let th = &cfg.rt.threads;
     let lp = &cfg.scenario.loops;
     let role = opts.role;
@@ -478,6 +468,63 @@ pub(crate) fn supervise_until_end(
     }
     progress.finish();
     Ok((sup, sup_stop))
+}
+
+/// What [`launch`] set up.
+pub(crate) struct Launch {
+    /// This process's session.
+    pub(crate) session: u64,
+    /// SIGINT/SIGTERM.
+    pub(crate) stop: Arc<AtomicBool>,
+    /// Stops the relay.
+    pub(crate) link_stop: Arc<AtomicBool>,
+    /// The relay thread, if this role relays.
+    pub(crate) relay: Option<link::LinkThread>,
+    /// The run's clock.
+    pub(crate) clock: MonotonicClock,
+    /// The loops' spawner, on the run's grid.
+    pub(crate) sp: Spawner,
+}
+
+/// The start of every run: one session per process start (drawn before
+/// any loop), the stop flag, the link first (a Zenoh session that cannot
+/// open stops the run before any loop starts), the common first deadline
+/// and the spawner on it.
+pub(crate) fn launch(
+    rt: &crate::config::RtPart,
+    plan: link::LinkPlan,
+    role: Role,
+    start_at: Option<f64>,
+    duration: f64,
+) -> Result<Launch, RunError> {
+    let session = crate::link::session::draw().map_err(RunError::Link)?;
+    let stop = signals::stop_flag();
+    let link_stop = Arc::new(AtomicBool::new(false));
+    let relay = link::needs_relay(role)
+        .then(|| link::spawn(plan, role, link_stop.clone()))
+        .transpose()
+        .map_err(RunError::Link)?;
+    let clock = MonotonicClock::new();
+    let start_ns = start_time(&clock, start_at)?;
+    let end_ns = start_ns + (duration * 1e9) as u64;
+    if let Some(r) = &relay {
+        r.start(start_ns);
+    }
+    let sp = Spawner {
+        rt: rt.clone(),
+        stop: stop.clone(),
+        start_ns,
+        end_ns,
+        beats: Vec::new(),
+    };
+    Ok(Launch {
+        session,
+        stop,
+        link_stop,
+        relay,
+        clock,
+        sp,
+    })
 }
 
 /// After the loops have joined: tell systemd, let the last samples reach

@@ -9,12 +9,10 @@ use teleop_topics::open_node;
 use super::recorder::{WmrRecording, record};
 use super::roles::{self, WmrMasterSummary, WmrSlaveSummary};
 use crate::config::WmrRunConfig;
-use crate::executor::{Clock, MonotonicClock};
+use crate::executor::Clock;
 use crate::loops::wmr_plant::WmrPlantCounts;
-use crate::run::link::{self, LinkPlan, LinkSummary};
-use crate::run::{
-    LoopRow, Role, RunError, Spawner, join, signals, start_time, supervise_until_end, wind_down,
-};
+use crate::run::link::{LinkPlan, LinkSummary};
+use crate::run::{Launch, LoopRow, Role, RunError, join, launch, supervise_until_end, wind_down};
 
 /// What `teleop run` of a WMR scenario was asked to do.
 #[derive(Debug, Clone)]
@@ -61,26 +59,21 @@ pub struct WmrRunResult {
 pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
     let cfg = &opts.cfg;
     let role = opts.role;
-    let session = crate::link::session::draw().map_err(RunError::Link)?;
-    let stop = signals::stop_flag();
-    let link_stop = Arc::new(AtomicBool::new(false));
-    let relay = link::needs_relay(role)
-        .then(|| link::spawn(LinkPlan::wmr(cfg), role, link_stop.clone()))
-        .transpose()
-        .map_err(RunError::Link)?;
-    let clock = MonotonicClock::new();
-    let start_ns = start_time(&clock, opts.start_at)?;
-    let end_ns = start_ns + (opts.duration * 1e9) as u64;
-    if let Some(r) = &relay {
-        r.start(start_ns);
-    }
-    let mut sp = Spawner {
-        rt: cfg.rt.clone(),
-        stop: stop.clone(),
-        start_ns,
-        end_ns,
-        beats: Vec::new(),
-    };
+    let Launch {
+        session,
+        stop,
+        link_stop,
+        relay,
+        clock,
+        mut sp,
+    } = launch(
+        &cfg.rt,
+        LinkPlan::wmr(cfg),
+        role,
+        opts.start_at,
+        opts.duration,
+    )?;
+    let (start_ns, end_ns) = (sp.start_ns, sp.end_ns);
     let th = &cfg.rt.threads;
     let lp = &cfg.scenario.loops;
     // The plant leads by 20 ms and half a device period, as the UAV's:
