@@ -243,7 +243,12 @@ impl RelaySet {
     /// The relays `role` needs under `cfg`'s transport, on `node` (the
     /// relay thread builds its own; tests drive one on simulated time).
     pub fn new(node: &Node, cfg: &RunConfig, role: Role) -> Result<Self, String> {
-        relays(node, &LinkPlan::uav(cfg), role).map(Self)
+        Self::of_plan(node, &LinkPlan::uav(cfg), role)
+    }
+
+    /// The relays `role` needs for any run's `plan`.
+    pub fn of_plan(node: &Node, plan: &LinkPlan, role: Role) -> Result<Self, String> {
+        relays(node, plan, role).map(Self)
     }
 
     /// Move everything due at `now` (seconds of `CLOCK_MONOTONIC`, or of
