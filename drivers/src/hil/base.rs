@@ -191,3 +191,93 @@ impl MobileBase for BaseOverTopics {
         self.publish(u)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hil::testutil::nodes;
+    use crate::{Error, ErrorKind, Lifecycle};
+
+    const T0: f64 = 3000.0;
+    const DT: f64 = 0.002;
+
+    fn odometry(x: f64) -> WmrOdometry {
+        WmrOdometry {
+            position: [x, 0.5],
+            phi: 0.1,
+            nu: 0.2,
+            omega: -0.1,
+            ..WmrOdometry::default()
+        }
+    }
+
+    #[test]
+    fn odometry_is_read_commands_reach_the_plant_and_silence_is_an_error() {
+        let (dev, plant) = nodes("wmr-base");
+        let mut base =
+            BaseOverTopics::new(&dev, BaseMode::Dynamic, &HilBaseConfig::default()).unwrap();
+        let mut odo = plant.publisher(&streams::WMR_ODOMETRY).unwrap();
+        let mut cmd = plant.subscriber(&streams::WMR_CMD).unwrap();
+        base.configure().unwrap();
+        let e = base.read(T0, DT).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::Disconnected);
+        assert!(e.to_string().contains("wmr/odometry"), "{e}");
+        odo.publish(t_ns(T0), odometry(1.0)).unwrap();
+        let o = base.read(T0, DT).unwrap();
+        assert_eq!((o.x, o.y, o.phi, o.nu, o.omega), (1.0, 0.5, 0.1, 0.2, -0.1));
+        let push = BaseCommand::Dynamic {
+            force: 20.0,
+            torque: -1.0,
+        };
+        assert_eq!(
+            base.write(T0, DT, &push).unwrap_err().kind(),
+            ErrorKind::NotActive
+        );
+        base.activate().unwrap();
+        base.write(T0, DT, &push).unwrap();
+        let c = cmd.latest().unwrap().unwrap();
+        assert_eq!((c.u, c.kinematic), ([20.0, -1.0], 0));
+        // The other model's command, a non-finite one and one beyond the
+        // limits are refused and never published.
+        let wrong = BaseCommand::Kinematic {
+            nu: 0.1,
+            omega: 0.0,
+        };
+        assert!(base.write(T0, DT, &wrong).is_err());
+        let nan = BaseCommand::Dynamic {
+            force: f64::NAN,
+            torque: 0.0,
+        };
+        assert_eq!(
+            base.write(T0, DT, &nan).unwrap_err().kind(),
+            ErrorKind::Malformed
+        );
+        let big = BaseCommand::Dynamic {
+            force: 1e3,
+            torque: 0.0,
+        };
+        assert_eq!(
+            base.write(T0, DT, &big).unwrap_err().kind(),
+            ErrorKind::OutOfRange
+        );
+        assert!(cmd.latest().unwrap().is_none());
+        // Silence: no newer odometry within the timeout is an error.
+        let e = base.read(T0 + 0.05, DT).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::Timeout);
+        // A bad sample is refused and stays refused until a good one.
+        odo.publish(t_ns(T0 + 0.06), odometry(f64::NAN)).unwrap();
+        assert_eq!(
+            base.read(T0 + 0.06, DT).unwrap_err().kind(),
+            ErrorKind::Malformed
+        );
+        assert_eq!(
+            base.read(T0 + 0.061, DT).unwrap_err().kind(),
+            ErrorKind::Malformed
+        );
+        odo.publish(t_ns(T0 + 0.062), odometry(2.0)).unwrap();
+        assert_eq!(base.read(T0 + 0.062, DT).unwrap().x, 2.0);
+        // Deactivating publishes the stop.
+        base.deactivate().unwrap();
+        assert_eq!(cmd.latest().unwrap().unwrap().u, [0.0, 0.0]);
+    }
+}

@@ -159,3 +159,61 @@ impl RangeFinder for RangesOverTopics {
         &self.samples
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hil::testutil::nodes;
+    use crate::{Error, ErrorKind, Lifecycle};
+
+    const T0: f64 = 4000.0;
+    const DT: f64 = 0.002;
+
+    fn reading(t: f64, r: [f64; 3]) -> WmrSonarSample {
+        WmrSonarSample {
+            t_measured_ns: t_ns(t),
+            ranges: r,
+            echoes: 0b101,
+            ..WmrSonarSample::default()
+        }
+    }
+
+    #[test]
+    fn every_reading_is_taken_bad_ones_refused_and_silence_is_an_error() {
+        let (dev, plant) = nodes("wmr-sonar");
+        let mut ring = RangesOverTopics::new(&dev, &HilRangesConfig::default()).unwrap();
+        let mut sonar = plant.publisher(&streams::WMR_SONAR).unwrap();
+        ring.configure().unwrap();
+        ring.activate().unwrap();
+        let e = ring.read(T0, DT).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::Disconnected);
+        assert!(e.to_string().contains("wmr/sonar"), "{e}");
+        sonar
+            .publish(t_ns(T0), reading(T0, [1.0, 2.0, 3.0]))
+            .unwrap();
+        assert!(ring.read(T0, DT).unwrap());
+        let r: Vec<_> = ring.ranges().iter().map(|s| s.unwrap()).collect();
+        assert_eq!((r[0].range, r[1].range, r[2].range), (1.0, 2.0, 3.0));
+        assert_eq!((r[0].echo, r[1].echo, r[2].echo), (true, false, true));
+        // Between readings: no new one, no error (the ring's own rate).
+        assert!(!ring.read(T0 + 0.01, DT).unwrap());
+        // Out of span: refused, the previous reading kept.
+        sonar
+            .publish(t_ns(T0 + 0.05), reading(T0 + 0.05, [1.0, 99.0, 3.0]))
+            .unwrap();
+        assert_eq!(
+            ring.read(T0 + 0.05, DT).unwrap_err().kind(),
+            ErrorKind::OutOfRange
+        );
+        assert_eq!(ring.ranges()[1].unwrap().range, 2.0);
+        sonar
+            .publish(t_ns(T0 + 0.1), reading(T0 + 0.1, [1.5, 2.5, 3.5]))
+            .unwrap();
+        assert!(ring.read(T0 + 0.1, DT).unwrap());
+        // Silent for longer than the timeout (0.25 s): an error.
+        assert_eq!(
+            ring.read(T0 + 0.4, DT).unwrap_err().kind(),
+            ErrorKind::Timeout
+        );
+    }
+}
