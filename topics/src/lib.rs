@@ -33,6 +33,7 @@ mod uav;
 mod vp;
 mod vp_inputs;
 mod wake;
+mod wmr;
 
 pub use core_frame::{CORE_FRAME_BYTES, CoreFrame};
 pub use diag::{LoopDiag, LoopName};
@@ -51,6 +52,10 @@ pub use uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};
 pub use vp::VpState;
 pub use vp_inputs::{VP_MAX_PACKETS, VpInputs};
 pub use wake::{Wake, WakeListener};
+pub use wmr::{
+    WmrCommandSample, WmrDownSample, WmrMasterBooks, WmrOdometry, WmrSlaveBooks, WmrSonarSample,
+    WmrTruth, WmrUpSample,
+};
 
 /// True when every entry of a payload field is finite: the first check on
 /// any value read from a topic (a bad one sends the reader to its safe

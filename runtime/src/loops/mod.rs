@@ -16,6 +16,10 @@ pub mod flight;
 pub mod master;
 pub mod plant;
 pub mod virtual_point;
+pub mod wmr_link;
+pub mod wmr_master;
+pub mod wmr_plant;
+pub mod wmr_slave;
 
 /// `[f64; 3]` → nalgebra.
 pub fn v3(a: &[f64; 3]) -> nalgebra::Vector3<f64> {

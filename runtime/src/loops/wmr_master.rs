@@ -1,0 +1,200 @@
+//! The WMR master loop (1 kHz, §5.1): two axes of the haptic device
+//! through [`HapticDevice`] (the Phantom's x, y: the 2-DOF joystick of
+//! (3.5)), the feedback packets, [`WmrMasterCore::tick`] (the laws (3.6),
+//! (3.8), (3.24), (3.30), (3.32), (3.43) with one PSPM per axis, the
+//! sequence gate, the watchdog, the send timer), the force back to the
+//! device and the `q(k)` packets out. The loop is wiring only: read,
+//! tick, write; it allocates, locks and logs nothing after construction.
+
+use nalgebra::{Vector2, Vector3};
+use teleop_control::watchdog::LinkState;
+use teleop_control::wmr::{SlaveToMaster, WmrMaster, WmrMasterParams, WmrMode, WmrScaling};
+use teleop_drivers::traits::HapticDevice;
+use teleop_roles::Nanos;
+use teleop_roles::wmr::{MAX_PACKETS, StickReading, WmrLinkParams, WmrMasterCore, WmrMasterInputs};
+use teleop_topics::{Publisher, WmrMasterBooks, WmrUpSample, flags};
+
+use super::wmr_link::take;
+use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
+
+/// The device's first button: the operator's deliberate re-engage after a
+/// link loss (as the UAV master's).
+const REENGAGE_BUTTON: u32 = 1;
+
+/// The watchdog's state as the books' code (0 engaged, 1 holding, 2
+/// landing, 3 awaiting re-engage), as `master/state` has it.
+pub fn link_code(s: LinkState) -> u32 {
+    match s {
+        LinkState::Engaged => 0,
+        LinkState::Holding => 1,
+        LinkState::Landing => 2,
+        LinkState::AwaitingReengage => 3,
+    }
+}
+
+/// What the WMR master counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct WmrMasterCounts {
+    /// Device readings refused (zero force those ticks).
+    pub bad_readings: u64,
+    /// Force writes the device refused.
+    pub write_errors: u64,
+    /// Packets whose law flags did not decode (skipped).
+    pub malformed: u64,
+    /// `q(k)` packets published.
+    pub sent: u64,
+}
+
+/// The publishers of the WMR master.
+pub struct WmrMasterPorts {
+    /// `q(k)` packets (`wmr/to_slave`).
+    pub up: Publisher<WmrUpSample>,
+    /// The books after each tick (`wmr/master`).
+    pub books: Publisher<WmrMasterBooks>,
+}
+
+/// The WMR master loop over a haptic device `D`.
+pub struct WmrMasterLoop<D: HapticDevice> {
+    device: D,
+    core: WmrMasterCore,
+    down: LinkReceiver,
+    out: WmrMasterPorts,
+    session: u64,
+    echo: EchoSource,
+    inputs: WmrMasterInputs,
+    wire: [Option<Received>; MAX_PACKETS],
+    counts: WmrMasterCounts,
+}
+
+impl<D: HapticDevice> WmrMasterLoop<D> {
+    /// The loop in `mode` with the law `params`, an active `device`, the
+    /// feedback link `down` and its publishers; its packets in this
+    /// process's `session`.
+    #[allow(clippy::too_many_arguments)] // the loop's wiring, named once
+    pub fn new(
+        mode: WmrMode,
+        params: WmrMasterParams,
+        scaling: &WmrScaling,
+        link: WmrLinkParams,
+        device: D,
+        down: LinkReceiver,
+        out: WmrMasterPorts,
+        t0: f64,
+        session: u64,
+    ) -> Result<Self, teleop_control::ParamError> {
+        // The device starts at rest at its centre (the plant's joystick,
+        // a homed Phantom): ȳ(0) = q(0) = 0.
+        let core = WmrMasterCore::new(
+            mode,
+            params,
+            scaling,
+            Vector2::zeros(),
+            link,
+            Nanos::from_secs(t0),
+        )?;
+        Ok(Self {
+            device,
+            core,
+            down,
+            out,
+            session,
+            echo: EchoSource::new(),
+            inputs: WmrMasterInputs::default(),
+            wire: [None; MAX_PACKETS],
+            counts: WmrMasterCounts::default(),
+        })
+    }
+
+    /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`), `dt` after
+    /// the last.
+    pub fn tick(&mut self, t: f64, dt: f64) {
+        let reading = self.device.read(t, dt).ok();
+        if reading.is_none() {
+            self.counts.bad_readings += 1;
+        }
+        self.inputs.reading = reading.map(|r| StickReading {
+            q: Vector2::new(r.position.x, r.position.y),
+            q_dot: Vector2::new(r.velocity.x, r.velocity.y),
+            reengage: r.buttons & REENGAGE_BUTTON != 0,
+        });
+        take::<SlaveToMaster>(
+            &mut self.down,
+            &mut self.inputs.packets,
+            &mut self.wire,
+            &mut self.counts.malformed,
+        );
+        let out = self.core.tick(Nanos::from_secs(t), &self.inputs);
+        if let Some(r) = out.echo.and_then(|i| self.wire[i]) {
+            self.echo.accepted(&r.packet, r.received_ns);
+        }
+        let now = Nanos::from_secs(t).0;
+        for p in out.sends.as_slice() {
+            let sample = WmrUpSample {
+                link: self.echo.link(self.session, now),
+                sample: p.q,
+                energy: p.energy,
+                origin_t_ns: reading.map_or(0, |r| Nanos::from_secs(r.t).0),
+                law_flags: p.flags.0,
+                // The operator's re-engage also as the wire's own flag.
+                flags: if p.flags.reengage() {
+                    flags::REENGAGE
+                } else {
+                    0
+                },
+                ..Default::default()
+            };
+            if self.out.up.publish(now, sample).is_ok() {
+                self.counts.sent += 1;
+            }
+        }
+        let f = Vector3::new(out.force[0], out.force[1], 0.0);
+        if self.device.write(t, dt, &f).is_err() {
+            self.counts.write_errors += 1;
+        }
+        let st = &out.state;
+        let books = WmrMasterBooks {
+            reading_t_ns: reading.map_or(0, |r| Nanos::from_secs(r.t).0),
+            force: [st.force[0], st.force[1]],
+            ybar: [st.set_position[0], st.set_position[1]],
+            energy: st.energy,
+            spring: st.spring_energy,
+            energy_in: st.energy_in,
+            energy_out: st.energy_out,
+            pending: st.pending_dissipation,
+            deficit: [st.deficit, 0.0],
+            modulated: st.modulated,
+            saturations: st.saturations,
+            bad_readings: st.counts.bad_readings,
+            link_state: link_code(st.link),
+            reading_ok: u32::from(reading.is_some()),
+            ..Default::default()
+        };
+        let _ = self.out.books.publish(now, books);
+    }
+
+    /// Zero force and the device deactivated (the end of a run, or a stop).
+    pub fn safe_stop(&mut self, t: f64) {
+        let _ = self.device.write(t, 0.0, &Vector3::zeros());
+        let _ = self.device.deactivate();
+    }
+
+    /// The law (for the report).
+    pub fn law(&self) -> &WmrMaster {
+        self.core.law()
+    }
+
+    /// The core's counts (packets received, accepted, refused).
+    pub fn core_counts(&self) -> teleop_roles::wmr::WmrCounts {
+        self.core.counts()
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> WmrMasterCounts {
+        self.counts
+    }
+
+    /// The feedback link's counts.
+    pub fn link(&self) -> ReceiverCounts {
+        self.down.counts()
+    }
+}

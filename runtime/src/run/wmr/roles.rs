@@ -1,0 +1,216 @@
+//! The wiring of each WMR loop: which topics and drivers it gets, built
+//! inside its own thread (see [`crate::run::thread`]).
+
+use std::sync::Arc;
+
+use teleop_control::wmr::WmrMeasurement;
+use teleop_drivers::hil::{BaseOverTopics, RangesOverTopics};
+use teleop_drivers::lifecycle::Lifecycle;
+use teleop_drivers::select::AnyHaptic;
+use teleop_drivers::traits::{BaseMode, HapticDevice};
+use teleop_link::wire::{Direction, SampleKind};
+use teleop_roles::Nanos;
+use teleop_roles::wmr::WmrLinkParams;
+use teleop_sim::scenario::wmr::teleop::SONAR_SILENT_PERIODS;
+use teleop_topics::{Node, streams};
+
+use crate::config::WmrRunConfig;
+use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::loops::wmr_master::{WmrMasterCounts, WmrMasterLoop, WmrMasterPorts};
+use crate::loops::wmr_plant::{WmrPlantCounts, WmrPlantLoop};
+use crate::loops::wmr_slave::{WmrSlaveCounts, WmrSlaveLoop, WmrSlavePorts, WmrSlaveSettings};
+use crate::run::thread::RtLoop;
+
+fn e<E: core::fmt::Display>(what: &'static str) -> impl Fn(E) -> String {
+    move |err| format!("{what}: {err}")
+}
+
+impl RtLoop for WmrPlantLoop {
+    type Summary = WmrPlantCounts;
+    fn tick(&mut self, t: f64, _dt: f64) {
+        // The plant keeps its own time (late wake-ups integrated too).
+        WmrPlantLoop::tick(self, t);
+    }
+    fn safe_stop(&mut self, _t: f64) {}
+    fn summary(&self) -> WmrPlantCounts {
+        self.counts()
+    }
+}
+
+/// Build the WMR plant loop.
+/// Build the WMR plant loop; `lead` \[s\]: how long before the run's
+/// start its first step is.
+pub fn plant(
+    cfg: Arc<WmrRunConfig>,
+    lead: f64,
+) -> impl FnOnce(&Node, f64) -> Result<WmrPlantLoop, String> {
+    move |node, t0| {
+        WmrPlantLoop::new(&cfg.scenario, cfg.rt.rt.seed, node, t0, t0 + lead)
+            .map_err(|err| err.to_string())
+    }
+}
+
+/// The link parameters of one side: its own send period (the channel
+/// model's), the scenario's watchdog, and whether it starts held (see
+/// [`crate::run::slave_starts_held`]).
+fn link(cfg: &WmrRunConfig, send_period: f64, held_at_start: bool) -> WmrLinkParams {
+    WmrLinkParams {
+        send_period: Nanos::from_secs(send_period),
+        watchdog: cfg.scenario.watchdog,
+        held_at_start,
+    }
+}
+
+/// What the WMR master loop hands back.
+#[derive(Debug, Clone)]
+pub struct WmrMasterSummary {
+    /// Its counts.
+    pub counts: WmrMasterCounts,
+    /// The feedback frames' counts.
+    pub link: ReceiverCounts,
+    /// Receptions accepted / refused by the master's gate.
+    pub accepted: u64,
+    /// Refused.
+    pub rejected: u64,
+}
+
+impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
+    type Summary = WmrMasterSummary;
+    fn tick(&mut self, t: f64, dt: f64) {
+        WmrMasterLoop::tick(self, t, dt);
+    }
+    fn safe_stop(&mut self, t: f64) {
+        WmrMasterLoop::safe_stop(self, t);
+    }
+    fn summary(&self) -> WmrMasterSummary {
+        let c = self.core_counts();
+        WmrMasterSummary {
+            counts: self.counts(),
+            link: self.link(),
+            accepted: c.accepted,
+            rejected: c.rejected,
+        }
+    }
+}
+
+/// Build the WMR master on the configured haptic backend (two axes of it).
+pub fn master(
+    cfg: Arc<WmrRunConfig>,
+    session: u64,
+) -> impl FnOnce(&Node, f64) -> Result<WmrMasterLoop<AnyHaptic>, String> {
+    move |node, t0| {
+        let s = &cfg.scenario;
+        let (device, down) = crate::run::roles::haptic_and_feedback(
+            &cfg.rt.backends.haptic,
+            node,
+            SampleKind::WmrSetPoint,
+            session,
+        )?;
+        let ports = WmrMasterPorts {
+            up: node
+                .publisher(&streams::WMR_TO_SLAVE)
+                .map_err(e("master"))?,
+            books: node.publisher(&streams::WMR_MASTER).map_err(e("master"))?,
+        };
+        WmrMasterLoop::new(
+            s.mode,
+            s.master,
+            &s.scaling,
+            link(&cfg, s.link.master_to_slave.send_period, false),
+            device,
+            down,
+            ports,
+            t0,
+            session,
+        )
+        .map_err(e("master"))
+    }
+}
+
+/// What the WMR slave loop hands back.
+#[derive(Debug, Clone)]
+pub struct WmrSlaveSummary {
+    /// Its counts.
+    pub counts: WmrSlaveCounts,
+    /// The `q(k)` frames' counts.
+    pub link: ReceiverCounts,
+    /// Receptions accepted by the slave's gate.
+    pub accepted: u64,
+    /// Refused.
+    pub rejected: u64,
+}
+
+impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
+    type Summary = WmrSlaveSummary;
+    fn tick(&mut self, t: f64, dt: f64) {
+        WmrSlaveLoop::tick(self, t, dt);
+    }
+    fn safe_stop(&mut self, t: f64) {
+        WmrSlaveLoop::safe_stop(self, t);
+    }
+    fn summary(&self) -> WmrSlaveSummary {
+        let c = self.core_counts();
+        WmrSlaveSummary {
+            counts: self.counts(),
+            link: self.link(),
+            accepted: c.accepted,
+            rejected: c.rejected,
+        }
+    }
+}
+
+/// The WMR slave loop on the plant's robot and sonars.
+pub type Slave = WmrSlaveLoop<BaseOverTopics, RangesOverTopics>;
+
+/// Build the WMR slave on the HIL base and sonar ring; `held`: it starts
+/// in its hold state, awaiting the operator's re-engage.
+pub fn slave(
+    cfg: Arc<WmrRunConfig>,
+    held: bool,
+    session: u64,
+) -> impl FnOnce(&Node, f64) -> Result<Slave, String> {
+    move |node, t0| {
+        let s = &cfg.scenario;
+        let b = &cfg.rt.backends;
+        let mode = if s.mode.is_dynamic() {
+            BaseMode::Dynamic
+        } else {
+            BaseMode::Kinematic
+        };
+        let mut base = BaseOverTopics::new(node, mode, &b.base).map_err(e("backends.base"))?;
+        base.configure().map_err(e("base"))?;
+        base.activate().map_err(e("base"))?;
+        let mut sonar = RangesOverTopics::new(node, &b.sonar).map_err(e("backends.sonar"))?;
+        sonar.configure().map_err(e("sonar"))?;
+        sonar.activate().map_err(e("sonar"))?;
+        let up = LinkReceiver::new(
+            node.subscriber(&streams::SLAVE_FROM_MASTER)
+                .map_err(e("slave"))?,
+            Direction::Up,
+            SampleKind::WmrSetPoint,
+            session,
+        );
+        let ports = WmrSlavePorts {
+            down: node
+                .publisher(&streams::WMR_TO_MASTER)
+                .map_err(e("slave"))?,
+            books: node.publisher(&streams::WMR_SLAVE).map_err(e("slave"))?,
+        };
+        let settings = WmrSlaveSettings {
+            mode: s.mode,
+            params: s.slave,
+            scaling: s.scaling,
+            field: s.obstacle_force,
+            link: link(&cfg, s.link.slave_to_master.send_period, held),
+            // As the simulator: silent after five of the ring's periods.
+            sonar_timeout: SONAR_SILENT_PERIODS / s.sonar.rate,
+            start: WmrMeasurement {
+                nu: 0.0,
+                omega: 0.0,
+                phi: s.start.phi,
+            },
+            inertia: s.wmr_dynamic.inertia,
+        };
+        WmrSlaveLoop::new(&settings, base, sonar, up, ports, t0, session).map_err(e("slave"))
+    }
+}
