@@ -26,6 +26,8 @@
 //! | [`received`] | [`Received`], the packets of one tick |
 //! | [`peer`] | [`PeerLink`](peer::PeerLink): the peer's sessions and the link watchdog |
 //! | [`send_timer`] | [`SendTimer`], when a sender offers its next packet |
+//! | [`session`] | the peer's sessions a receiving role keeps, and the master's PSPM books per session |
+//! | [`uav`] | the UAV's haptic master, virtual environment and flight of ch. 4 |
 //! | [`wmr`] | the WMR master and slave of ch. 3 |
 
 pub mod peer;
@@ -33,8 +35,10 @@ pub mod received;
 pub mod record;
 pub mod role;
 pub mod send_timer;
+pub mod session;
 pub mod tape;
 pub mod time;
+pub mod uav;
 pub mod wmr;
 
 pub use received::Received;

@@ -15,6 +15,7 @@
 //! [`WakeListener`] are the event pair a consumer with no period of its own
 //! (recorder, link sender) blocks on instead of spinning.
 
+mod core_frame;
 mod diag;
 mod error;
 mod flight_inputs;
@@ -34,6 +35,7 @@ mod vp_inputs;
 mod wake;
 mod wmr;
 
+pub use core_frame::{CORE_FRAME_BYTES, CoreFrame};
 pub use diag::{LoopDiag, LoopName};
 pub use error::{OpenError, ReceiveError, SendError};
 pub use flight_inputs::{FLIGHT_MAX_FRAMES, FlightInputs, mocap_end};

@@ -14,7 +14,6 @@ use teleop_roles::Nanos;
 use teleop_roles::wmr::{MAX_PACKETS, StickReading, WmrLinkParams, WmrMasterCore, WmrMasterInputs};
 use teleop_topics::{Publisher, WmrMasterBooks, WmrUpSample, flags};
 
-use super::nanos;
 use super::wmr_link::take;
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -128,13 +127,13 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
         if let Some(r) = out.echo.and_then(|i| self.wire[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }
-        let now = nanos(t);
+        let now = Nanos::from_secs(t).0;
         for p in out.sends.as_slice() {
             let sample = WmrUpSample {
                 link: self.echo.link(self.session, now),
                 sample: p.q,
                 energy: p.energy,
-                origin_t_ns: reading.map_or(0, |r| nanos(r.t)),
+                origin_t_ns: reading.map_or(0, |r| Nanos::from_secs(r.t).0),
                 law_flags: p.flags.0,
                 // The operator's re-engage also as the wire's own flag.
                 flags: if p.flags.reengage() {
@@ -154,7 +153,7 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
         }
         let st = &out.state;
         let books = WmrMasterBooks {
-            reading_t_ns: reading.map_or(0, |r| nanos(r.t)),
+            reading_t_ns: reading.map_or(0, |r| Nanos::from_secs(r.t).0),
             force: [st.force[0], st.force[1]],
             ybar: [st.set_position[0], st.set_position[1]],
             energy: st.energy,

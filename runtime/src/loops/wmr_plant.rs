@@ -30,7 +30,8 @@ use teleop_topics::{
 
 use super::amplifier::Amplifier;
 use super::plant::{MAX_CATCH_UP, PlantError};
-use super::{nanos, v3};
+use super::v3;
+use teleop_roles::Nanos;
 
 /// No valid `wmr/cmd` for this long after the first one and the robot's
 /// own watchdog stops it (zero force and torque, or zero velocities), as
@@ -264,10 +265,10 @@ impl WmrPlantLoop {
                 .enumerate()
                 .fold(0u32, |m, (i, &v)| m | (u32::from(v) << i));
             let _ = self.sonar_out.publish(
-                nanos(at),
+                Nanos::from_secs(at).0,
                 WmrSonarSample {
                     reading: r.seq,
-                    t_measured_ns: nanos(at),
+                    t_measured_ns: Nanos::from_secs(at).0,
                     ranges: r.ranges,
                     echoes,
                     ..Default::default()
@@ -303,12 +304,12 @@ impl WmrPlantLoop {
     }
 
     fn publish(&mut self, t: f64) {
-        let t_ns = nanos(t);
+        let t_ns = Nanos::from_secs(t).0;
         let (q, qd) = (self.stick.q(), self.stick.qd());
         let h = self.stick.params().mass;
         let kinetic = [0.5 * h[0] * qd[0] * qd[0], 0.5 * h[1] * qd[1] * qd[1]];
         let (zero_force_since_ns, zero_at) = match self.amplifier.zero_since() {
-            Some((since, at)) => (nanos(since).max(1), at),
+            Some((since, at)) => (Nanos::from_secs(since).0.max(1), at),
             None => (0, Vector3::zeros()),
         };
         let _ = self.haptic_out.publish(
@@ -350,7 +351,8 @@ impl WmrPlantLoop {
                 accel: [self.accel[0], self.accel[1]],
                 distance: self.distance,
                 min_distance: self.min_distance,
-                route_finished_ns: finished.map_or(0, |f| nanos(self.start + f).max(1)),
+                route_finished_ns: finished
+                    .map_or(0, |f| Nanos::from_secs(self.start + f).0.max(1)),
                 engaged: u32::from(self.human != Vector2::zeros()),
                 refused_steps: self.counts.failed_steps.min(u64::from(u32::MAX)) as u32,
                 ..Default::default()

@@ -15,7 +15,6 @@ use teleop_roles::Nanos;
 use teleop_roles::wmr::{MAX_PACKETS, WmrLinkParams, WmrSlaveCore, WmrSlaveInputs};
 use teleop_topics::{Publisher, WmrDownSample, WmrSlaveBooks};
 
-use super::nanos;
 use super::wmr_link::take;
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -165,13 +164,13 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
         if let Some(r) = out.echo.and_then(|i| self.wire[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }
-        let now = nanos(t);
+        let now = Nanos::from_secs(t).0;
         for p in out.sends.as_slice() {
             let sample = WmrDownSample {
                 link: self.echo.link(self.session, now),
                 sample: p.signal,
                 energy: p.energy,
-                origin_t_ns: odometry.map_or(0, |o| nanos(o.t)),
+                origin_t_ns: odometry.map_or(0, |o| Nanos::from_secs(o.t).0),
                 law_flags: p.flags.0,
                 ..Default::default()
             };
@@ -195,7 +194,7 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
         let _ = self.out.books.publish(
             now,
             WmrSlaveBooks {
-                reading_t_ns: odometry.map_or(0, |o| nanos(o.t)),
+                reading_t_ns: odometry.map_or(0, |o| Nanos::from_secs(o.t).0),
                 delta: [st.delta[0], st.delta[1]],
                 command: [st.command[0], st.command[1]],
                 set_position: [st.set_position[0], st.set_position[1]],

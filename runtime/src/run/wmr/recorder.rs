@@ -16,7 +16,7 @@ use teleop_topics::{LoopDiag, Node, Subscriber, WmrMasterBooks, WmrSlaveBooks, W
 
 use super::books::WmrBooks;
 use crate::executor::{Clock, MonotonicClock, Periodic};
-use crate::loops::nanos;
+use teleop_roles::Nanos;
 
 /// Device steps kept to pair the master's books with (1 s at 1 kHz: the
 /// recorder drains every 10-20 ms, and a master book names a step at most
@@ -75,7 +75,7 @@ pub fn record(
         diag: node.subscriber(&streams::DIAG_LOOPS).map_err(e)?,
     };
     let clock = MonotonicClock::new();
-    let period_ns = nanos(cfg.run.record_period).max(1);
+    let period_ns = Nanos::from_secs(cfg.run.record_period).0.max(1);
     let mut timer = Periodic::with_start(clock, period_ns, origin_ns.max(clock.now()))
         .map_err(|err| format!("recorder: run.record_period: {err}"))?;
     let mut r = Recorder {
