@@ -15,7 +15,6 @@
 
 use nalgebra::{Vector2, Vector3};
 use teleop_control::wmr::WmrCommand;
-use teleop_roles::Nanos;
 use teleop_sim::plant::{Joystick, JoystickInput, WallContact, WmrState};
 use teleop_sim::rng::Rng;
 use teleop_sim::scenario::ScenarioError;
@@ -32,6 +31,7 @@ use teleop_topics::{
 use super::amplifier::Amplifier;
 use super::plant::{MAX_CATCH_UP, PlantError};
 use super::v3;
+use teleop_roles::Nanos;
 
 /// No valid `wmr/cmd` for this long after the first one and the robot's
 /// own watchdog stops it (zero force and torque, or zero velocities), as

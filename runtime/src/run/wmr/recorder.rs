@@ -9,7 +9,6 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use teleop_roles::Nanos;
 
 use teleop_sim::scenario::wmr::teleop::{COLUMNS, Config};
 use teleop_sim::trace::Trace;
@@ -17,6 +16,7 @@ use teleop_topics::{LoopDiag, Node, Subscriber, WmrMasterBooks, WmrSlaveBooks, W
 
 use super::books::WmrBooks;
 use crate::executor::{Clock, MonotonicClock, Periodic};
+use teleop_roles::Nanos;
 
 /// Device steps kept to pair the master's books with (1 s at 1 kHz: the
 /// recorder drains every 10-20 ms, and a master book names a step at most
