@@ -106,6 +106,18 @@ topics = {}
 with open(sys.argv[1], "rb") as f:
     r = make_reader(f)
     for schema, channel, message in r.iter_messages(log_time_order=False):
+        if schema is None:
+            # A schemaless binary channel (a core's tick frames, core/ROLE):
+            # its encoding and count, and that each frame starts with its
+            # log time (the tick's `now`, u64 little-endian).
+            b = topics.setdefault(channel.topic, {
+                "schema": None, "message_encoding": channel.message_encoding,
+                "count": 0, "now_is_log": True,
+            })
+            b["count"] += 1
+            if int.from_bytes(message.data[:8], "little") != message.log_time:
+                b["now_is_log"] = False
+            continue
         t = topics.setdefault(channel.topic, {
             "schema": schema.name, "schema_encoding": schema.encoding,
             "message_encoding": channel.message_encoding, "count": 0,
@@ -133,7 +145,8 @@ with open(sys.argv[1], "rb") as f:
     meta = {m.name: dict(m.metadata) for m in r.iter_metadata()}
 for t in topics.values():
     t.pop("keys", None)
-    t["publishers"] = len(t.pop("last"))
+    if "last" in t:
+        t["publishers"] = len(t.pop("last"))
 print(json.dumps({"topics": topics, "metadata": meta}))
 "#;
 
@@ -307,6 +320,18 @@ fn sim_recording_opens_with_python_mcap() {
     check_topic(&r, "sim/inputs", "teleop.SimInputs");
     assert_eq!(r["topics"]["sim/inputs"]["count"], 2000);
     assert_eq!(r["metadata"]["tape"]["dt"], "0.001");
+    // Each core's tick frames (teleop sim --mcap records them), read by
+    // the Python reader too: 1 kHz, 100 Hz, 50 Hz over 2 s.
+    for (role, ticks) in [
+        ("haptic_master", 2000),
+        ("virtual_environment", 200),
+        ("flight", 100),
+    ] {
+        let t = &r["topics"][format!("core/{role}")];
+        assert_eq!(t["message_encoding"], "teleop.core-frame.v1", "{role}: {t}");
+        assert_eq!(t["count"], ticks, "{role}: {t}");
+        assert_eq!(t["now_is_log"], true, "{role}: {t}");
+    }
     let rows = r["topics"]["trace"]["count"].as_u64().unwrap();
     let csv = std::fs::read_to_string(dir.join("out/uav_teleop/trace.csv")).unwrap();
     assert_eq!(
