@@ -45,15 +45,23 @@ fn rewrite(src: &Path, dst: &Path, mut edit: impl FnMut(&str, usize, &str) -> Op
 }
 
 /// [`rewrite`] on the raw bytes of every message.
-fn rewrite_bytes(
+fn rewrite_bytes(src: &Path, dst: &Path, edit: impl FnMut(&str, usize, &[u8]) -> Option<Vec<u8>>) {
+    rewrite_with_metadata(src, dst, |_, _| {}, edit);
+}
+
+/// [`rewrite_bytes`], each metadata record passed through
+/// `edit_meta(name, entries)` first.
+fn rewrite_with_metadata(
     src: &Path,
     dst: &Path,
+    mut edit_meta: impl FnMut(&str, &mut BTreeMap<String, String>),
     mut edit: impl FnMut(&str, usize, &[u8]) -> Option<Vec<u8>>,
 ) {
     let bytes = std::fs::read(src).unwrap();
     let mut out = McapFile::create(dst).unwrap();
     for r in mcap::read::LinearReader::new(&bytes).unwrap() {
-        if let Ok(mcap::records::Record::Metadata(m)) = r {
+        if let Ok(mcap::records::Record::Metadata(mut m)) = r {
+            edit_meta(&m.name, &mut m.metadata);
             out.metadata(&m.name, m.metadata).unwrap();
         }
     }
@@ -159,6 +167,85 @@ fn nudge(
         Some(json.to_owned())
     });
     at.unwrap_or_else(|| panic!("no {topic} message to alter"))
+}
+
+/// A WMR run of `teleop run --mcap` (both cores' ticks on `core/ROLE`,
+/// published by the loops, drained by the recorder) replays through
+/// fresh cores built from its recorded config and `cores` record; an
+/// altered device reading makes the master differ at that tick, an
+/// altered odometry reading the slave at its; a slave recorded as not
+/// held but replayed as held differs (the record is what builds the core).
+#[test]
+fn a_wmr_run_replays_through_fresh_cores_and_an_altered_tick_differs() {
+    let dir = scratch("replay-wmr-rt");
+    let file = dir.join("run.mcap");
+    let ns = format!("replaywmr{}", std::process::id());
+    let out = Command::new(teleop())
+        .args(["run", "--scenario", "wmr_fig5_6_eight_short"])
+        .args(["--duration", "3", "--namespace", &ns, "--out"])
+        .arg(dir.join("out"))
+        .arg("--mcap")
+        .arg(&file)
+        .output()
+        .unwrap();
+    // 1: the route of a 130 s scenario is not driven in 3 s.
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{}", text(&out));
+    let r = replay(&file);
+    let said = text(&r);
+    assert_eq!(r.status.code(), Some(0), "{said}");
+    // The tick counts are the loops' own (a loaded host skips periods):
+    // require a good part of 3 s at 1 kHz and 500 Hz.
+    for (role, at_least) in [("wmr_master", 2000), ("wmr_slave", 1000)] {
+        let n = core_ticks_identical(&said, role);
+        assert!(n >= at_least, "{role}: {n} ticks: {said}");
+    }
+    // Master tick 1500: the device position q₁ (byte 6 of its bits, after
+    // `now` and the reading's tag); slave tick 700: the odometry's ν (the
+    // same place in its frame).
+    for (role, tick) in [("wmr_master", 1500), ("wmr_slave", 700)] {
+        let altered = dir.join(format!("altered-{role}.mcap"));
+        let topic = format!("core/{role}");
+        rewrite_bytes(&file, &altered, |t, i, data| {
+            let mut d = data.to_vec();
+            if t == topic && i == tick {
+                d[8 + 1 + 6] ^= 0x10;
+            }
+            Some(d)
+        });
+        let bad = replay(&altered);
+        let log = text(&bad);
+        assert_eq!(bad.status.code(), Some(1), "{log}");
+        assert!(
+            log.contains(&format!("core `{role}` differs: tick #{tick} ")),
+            "{log}"
+        );
+        assert_eq!(log.matches("differs").count(), 1, "only {role}: {log}");
+    }
+    let held = dir.join("held.mcap");
+    rewrite_with_metadata(
+        &file,
+        &held,
+        |name, m| {
+            if name == "cores" {
+                m.insert("wmr_slave.held_at_start".into(), "true".into());
+            }
+        },
+        |_, _, d| Some(d.to_vec()),
+    );
+    let bad = replay(&held);
+    let log = text(&bad);
+    assert_eq!(bad.status.code(), Some(1), "{log}");
+    assert!(log.contains("core `wmr_slave` differs"), "{log}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The `N` of `core `ROLE`: N ticks identical through a fresh core`.
+fn core_ticks_identical(said: &str, role: &str) -> u64 {
+    said.lines()
+        .find_map(|l| l.strip_prefix(&format!("replay: core `{role}`: ")))
+        .and_then(|l| l.strip_suffix(" ticks identical through a fresh core"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no identical `{role}` line: {said}"))
 }
 
 #[test]

@@ -76,6 +76,16 @@ pub fn run(args: ReplayArgs) -> ExitCode {
     if teleop_runtime::replay::sim::is_sim_recording(&args.file) {
         return sim(&args.file);
     }
+    if teleop_runtime::replay::cores::is_run_file(&args.file) {
+        return match teleop_runtime::replay::cores::replay_run(&args.file) {
+            Err(e) => {
+                eprintln!("teleop replay: {e}");
+                ExitCode::from(2)
+            }
+            Ok(r) if cores(&r) => ExitCode::SUCCESS,
+            Ok(_) => ExitCode::from(1),
+        };
+    }
     let out = match rt::replay(&args.file) {
         Ok(o) => o,
         Err(e) => {

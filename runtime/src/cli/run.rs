@@ -243,9 +243,9 @@ fn print_checks(summary: &Summary) -> ExitCode {
 
 /// `teleop run` of a WMR scenario.
 fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
-    if args.mcap.is_some() || args.live || args.live_addr.is_some() {
+    if args.live || args.live_addr.is_some() {
         eprintln!(
-            "teleop run: --mcap / --live: not yet for a WMR scenario (the trace, figures and summary are written to --out)"
+            "teleop run: --live: not yet for a WMR scenario (its --mcap recording opens in Foxglove after the run)"
         );
         return ExitCode::from(2);
     }
@@ -262,6 +262,7 @@ fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
         role: args.role,
         duration,
         start_at: args.start_at,
+        keep_cores: args.mcap.is_some(),
     };
     let result = match run_wmr(&opts) {
         Ok(r) => r,
@@ -292,7 +293,26 @@ fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
         dir.display()
     );
     print!("{}", report::deadline_table(&result.loops));
+    let mut mcap_failed = false;
+    if let (Some(p), None) = (&args.mcap, &wr) {
+        eprintln!(
+            "teleop run: --mcap {}: role {} records nothing (the recorder runs with `--role all` or `recorder`)",
+            p.display(),
+            args.role.name()
+        );
+        mcap_failed = true;
+    }
+    if let (Some(p), Some(o)) = (&args.mcap, &wr) {
+        match teleop_runtime::run::wmr::report::write_mcap(p, &cfg, &result, o) {
+            Ok(n) => println!("recording -> {} ({n} messages)", p.display()),
+            Err(e) => {
+                eprintln!("teleop run: --mcap {}: {e}", p.display());
+                mcap_failed = true;
+            }
+        }
+    }
     match wr {
+        _ if mcap_failed => ExitCode::from(2),
         Some(o) => print_checks(&o.summary),
         None => ExitCode::SUCCESS,
     }

@@ -3,17 +3,20 @@
 //! (3.5)), the feedback packets, [`WmrMasterCore::tick`] (the laws (3.6),
 //! (3.8), (3.24), (3.30), (3.32), (3.43) with one PSPM per axis, the
 //! sequence gate, the watchdog, the send timer), the force back to the
-//! device and the `q(k)` packets out. The loop is wiring only: read,
-//! tick, write; it allocates, locks and logs nothing after construction.
+//! device, the `q(k)` packets out and the tick's frame to `core/wmr_master`
+//! (what `teleop replay` feeds a fresh core). The loop is wiring only:
+//! read, tick, write; it allocates, locks and logs nothing after
+//! construction.
 
 use nalgebra::{Vector2, Vector3};
 use teleop_control::watchdog::LinkState;
-use teleop_control::wmr::{SlaveToMaster, WmrMaster, WmrMasterParams, WmrMode, WmrScaling};
+use teleop_control::wmr::{SlaveToMaster, WmrMaster};
 use teleop_drivers::traits::HapticDevice;
 use teleop_roles::Nanos;
-use teleop_roles::wmr::{MAX_PACKETS, StickReading, WmrLinkParams, WmrMasterCore, WmrMasterInputs};
+use teleop_roles::wmr::{MAX_PACKETS, StickReading, WmrMasterCore, WmrMasterInputs};
 use teleop_topics::{Publisher, WmrMasterBooks, WmrUpSample, flags};
 
+use super::core_frames::CoreFrames;
 use super::wmr_link::take;
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -51,12 +54,15 @@ pub struct WmrMasterPorts {
     pub up: Publisher<WmrUpSample>,
     /// The books after each tick (`wmr/master`).
     pub books: Publisher<WmrMasterBooks>,
+    /// Each tick's inputs and outputs (`core/wmr_master`).
+    pub frames: CoreFrames<WmrMasterCore>,
 }
 
 /// The WMR master loop over a haptic device `D`.
 pub struct WmrMasterLoop<D: HapticDevice> {
     device: D,
     core: WmrMasterCore,
+    started: Nanos,
     down: LinkReceiver,
     out: WmrMasterPorts,
     session: u64,
@@ -67,34 +73,23 @@ pub struct WmrMasterLoop<D: HapticDevice> {
 }
 
 impl<D: HapticDevice> WmrMasterLoop<D> {
-    /// The loop in `mode` with the law `params`, an active `device`, the
-    /// feedback link `down` and its publishers; its packets in this
-    /// process's `session`.
-    #[allow(clippy::too_many_arguments)] // the loop's wiring, named once
+    /// The loop around `core` (built by
+    /// [`master_core`](teleop_sim::scenario::wmr::teleop::master_core), as
+    /// the simulator's and replay's), an active `device`, the feedback
+    /// link `down` and its publishers; its packets in this process's
+    /// `session`; `started`: the time `core` was built to start at.
     pub fn new(
-        mode: WmrMode,
-        params: WmrMasterParams,
-        scaling: &WmrScaling,
-        link: WmrLinkParams,
+        core: WmrMasterCore,
+        started: Nanos,
         device: D,
         down: LinkReceiver,
         out: WmrMasterPorts,
-        t0: f64,
         session: u64,
-    ) -> Result<Self, teleop_control::ParamError> {
-        // The device starts at rest at its centre (the plant's joystick,
-        // a homed Phantom): ȳ(0) = q(0) = 0.
-        let core = WmrMasterCore::new(
-            mode,
-            params,
-            scaling,
-            Vector2::zeros(),
-            link,
-            Nanos::from_secs(t0),
-        )?;
-        Ok(Self {
+    ) -> Self {
+        Self {
             device,
             core,
+            started,
             down,
             out,
             session,
@@ -102,7 +97,7 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
             inputs: WmrMasterInputs::default(),
             wire: [None; MAX_PACKETS],
             counts: WmrMasterCounts::default(),
-        })
+        }
     }
 
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`), `dt` after
@@ -123,11 +118,13 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
             &mut self.wire,
             &mut self.counts.malformed,
         );
-        let out = self.core.tick(Nanos::from_secs(t), &self.inputs);
+        let now = Nanos::from_secs(t);
+        let out = self.core.tick(now, &self.inputs);
+        self.out.frames.publish(now, &self.inputs, &out);
         if let Some(r) = out.echo.and_then(|i| self.wire[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }
-        let now = Nanos::from_secs(t).0;
+        let now = now.0;
         for p in out.sends.as_slice() {
             let sample = WmrUpSample {
                 link: self.echo.link(self.session, now),
@@ -191,6 +188,17 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
     /// The counts so far.
     pub fn counts(&self) -> WmrMasterCounts {
         self.counts
+    }
+
+    /// The time the core was built to start at (replay builds its fresh
+    /// core the same).
+    pub fn started(&self) -> Nanos {
+        self.started
+    }
+
+    /// Ticks whose frame did not reach `core/wmr_master`.
+    pub fn frames_lost(&self) -> u64 {
+        self.out.frames.lost()
     }
 
     /// The feedback link's counts.

@@ -3,18 +3,18 @@
 //! sensors' own rate), the `q(k)` packets, [`WmrSlaveCore::tick`] (the
 //! laws (3.7), (3.9), (3.25), (3.31), (3.33), (3.44), the obstacle force
 //! δ from the ranges, the heading PSPM, the watchdog and the stops on
-//! silence), the command back to the base and the feedback out. Wiring
-//! only: read, tick, write; no allocation, lock or log after construction.
+//! silence), the command back to the base, the feedback out and the
+//! tick's frame to `core/wmr_slave` (what `teleop replay` feeds a fresh
+//! core). Wiring only: read, tick, write; no allocation, lock or log
+//! after construction.
 
-use teleop_control::wmr::{
-    MasterToSlave, ObstacleForceParams, WmrCommand, WmrMeasurement, WmrMode, WmrScaling, WmrSlave,
-    WmrSlaveParams,
-};
+use teleop_control::wmr::{MasterToSlave, WmrCommand, WmrMeasurement, WmrSlave};
 use teleop_drivers::traits::{BaseCommand, MobileBase, RangeFinder};
 use teleop_roles::Nanos;
-use teleop_roles::wmr::{MAX_PACKETS, WmrLinkParams, WmrSlaveCore, WmrSlaveInputs};
+use teleop_roles::wmr::{MAX_PACKETS, WmrSlaveCore, WmrSlaveInputs};
 use teleop_topics::{Publisher, WmrDownSample, WmrSlaveBooks};
 
+use super::core_frames::CoreFrames;
 use super::wmr_link::take;
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -41,30 +41,8 @@ pub struct WmrSlavePorts {
     pub down: Publisher<WmrDownSample>,
     /// The books after each tick (`wmr/slave`).
     pub books: Publisher<WmrSlaveBooks>,
-}
-
-/// What the slave loop needs of its scenario.
-#[derive(Debug, Clone, Copy)]
-pub struct WmrSlaveSettings {
-    /// Tele-driving mode.
-    pub mode: WmrMode,
-    /// The law.
-    pub params: WmrSlaveParams,
-    /// Scalings.
-    pub scaling: WmrScaling,
-    /// The obstacle force from the ranges.
-    pub field: ObstacleForceParams,
-    /// Send period and watchdog.
-    pub link: WmrLinkParams,
-    /// No fresh sonar reading this long and the robot stops \[s\].
-    pub sonar_timeout: f64,
-    /// The robot at the run's start (`[start]`, at rest): the heading the
-    /// heading law's set-point starts from (the plant places its robot
-    /// there; its first odometry comes only after the loops start).
-    pub start: WmrMeasurement,
-    /// The robot's yaw inertia (its `½Iω²` is part of `V_ω` in (3.14);
-    /// 0 for the kinematic robot) \[kg m²\].
-    pub inertia: f64,
+    /// Each tick's inputs and outputs (`core/wmr_slave`).
+    pub frames: CoreFrames<WmrSlaveCore>,
 }
 
 /// The WMR slave loop over a base `B` and a sonar ring `R`.
@@ -72,6 +50,7 @@ pub struct WmrSlaveLoop<B: MobileBase, R: RangeFinder> {
     base: B,
     sonar: R,
     core: WmrSlaveCore,
+    started: Nanos,
     up: LinkReceiver,
     out: WmrSlavePorts,
     inertia: f64,
@@ -85,36 +64,32 @@ pub struct WmrSlaveLoop<B: MobileBase, R: RangeFinder> {
 }
 
 impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
-    /// The loop on an active `base` and `sonar`, the `q(k)` link `up` and
-    /// its publishers, starting from `s.start` at `t0`; its
-    /// packets in this process's `session`.
+    /// The loop around `core` (built by
+    /// [`slave_core`](teleop_sim::scenario::wmr::teleop::slave_core), as
+    /// the simulator's and replay's) on an active `base` and `sonar`, the
+    /// `q(k)` link `up` and its publishers; `inertia`: the robot's yaw
+    /// inertia (its `½Iω²` is part of `V_ω` in (3.14); 0 for the kinematic
+    /// robot) \[kg m²\]; its packets in this process's `session`;
+    /// `started`: the time `core` was built to start at.
+    #[allow(clippy::too_many_arguments)] // the loop's wiring, named once
     pub fn new(
-        s: &WmrSlaveSettings,
+        core: WmrSlaveCore,
+        started: Nanos,
+        inertia: f64,
         base: B,
         sonar: R,
         up: LinkReceiver,
         out: WmrSlavePorts,
-        t0: f64,
         session: u64,
-    ) -> Result<Self, String> {
-        let core = WmrSlaveCore::new(
-            s.mode,
-            s.params,
-            &s.scaling,
-            &s.start,
-            s.field,
-            s.link,
-            Nanos::from_secs(s.sonar_timeout),
-            Nanos::from_secs(t0),
-        )
-        .map_err(|e| e.to_string())?;
-        Ok(Self {
+    ) -> Self {
+        Self {
             base,
             sonar,
             core,
+            started,
             up,
             out,
-            inertia: if s.mode.is_dynamic() { s.inertia } else { 0.0 },
+            inertia,
             session,
             echo: EchoSource::new(),
             inputs: WmrSlaveInputs::default(),
@@ -122,7 +97,7 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
             env_work: 0.0,
             last: None,
             counts: WmrSlaveCounts::default(),
-        })
+        }
     }
 
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`), `dt` after
@@ -160,11 +135,13 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
             &mut self.wire,
             &mut self.counts.malformed,
         );
-        let out = self.core.tick(Nanos::from_secs(t), &self.inputs);
+        let now = Nanos::from_secs(t);
+        let out = self.core.tick(now, &self.inputs);
+        self.out.frames.publish(now, &self.inputs, &out);
         if let Some(r) = out.echo.and_then(|i| self.wire[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }
-        let now = Nanos::from_secs(t).0;
+        let now = now.0;
         for p in out.sends.as_slice() {
             let sample = WmrDownSample {
                 link: self.echo.link(self.session, now),
@@ -242,6 +219,17 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
     /// The counts so far.
     pub fn counts(&self) -> WmrSlaveCounts {
         self.counts
+    }
+
+    /// The time the core was built to start at (replay builds its fresh
+    /// core the same).
+    pub fn started(&self) -> Nanos {
+        self.started
+    }
+
+    /// Ticks whose frame did not reach `core/wmr_slave`.
+    pub fn frames_lost(&self) -> u64 {
+        self.out.frames.lost()
     }
 
     /// The `q(k)` link's counts.

@@ -13,8 +13,11 @@
 //! - [`tape`]: a `teleop sim` run's recorded inputs, for replay.
 //! - [`core_frames`]: the cores' tick frames (`core/ROLE`) a `teleop run`
 //!   recorder drains to binary channels, for replay through fresh cores.
+//! - [`core_starts`]: the `cores` record, how each recorded core was built
+//!   to start.
 
 pub mod core_frames;
+pub mod core_starts;
 pub mod figures;
 pub mod foxglove;
 pub mod json;

@@ -12,6 +12,7 @@ use teleop_topics::{
     VpInputs, VpState,
 };
 
+use super::core_starts::{CORES_METADATA, CoreSource, CoreStart, CoreStarts};
 use super::figures;
 use super::foxglove::{
     FRAME_TRANSFORMS, SCENE_UPDATE, frame_transforms_schema, scene_update_schema,
@@ -252,13 +253,35 @@ impl TopicSink {
 /// (`/tf`, `/scene`, for a UAV or WMR scenario), the summary, the
 /// figures, the config and the git revision as metadata, and the run's
 /// recorded inputs (`sim/inputs`, see [`tape`]) if the scenario records
-/// them.
+/// them, and its cores' frames (`core/ROLE`) with their `cores` record,
+/// each core started at time zero.
 pub fn write_outcome(
     path: &Path,
     scenario: &str,
     seed: u64,
     config_toml: &str,
     outcome: &Outcome,
+) -> Result<u64, McapError> {
+    let starts = CoreStarts {
+        source: CoreSource::Sim,
+        roles: outcome
+            .cores
+            .iter()
+            .map(|t| (t.role.to_owned(), CoreStart::default()))
+            .collect(),
+    };
+    write_recording(path, scenario, seed, config_toml, outcome, &starts)
+}
+
+/// [`write_outcome`] with the cores' `starts` given (a `teleop run` of a
+/// WMR scenario: its report's outcome, its loops' core frames).
+pub fn write_recording(
+    path: &Path,
+    scenario: &str,
+    seed: u64,
+    config_toml: &str,
+    outcome: &Outcome,
+    starts: &CoreStarts,
 ) -> Result<u64, McapError> {
     let trace = &outcome.trace;
     let mut file = McapFile::create(path)?;
@@ -316,6 +339,9 @@ pub fn write_outcome(
             let t_ns = (k as f64 * t.dt * 1e9).round() as u64;
             file.write(ch, k as u32, t_ns, &buf)?;
         }
+    }
+    if !outcome.cores.is_empty() {
+        file.metadata(CORES_METADATA, starts.to_metadata())?;
     }
     for tape in &outcome.cores {
         let ch = file.add_binary_channel(&core_topic(tape.role), CORE_ENCODING)?;

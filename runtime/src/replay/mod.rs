@@ -12,8 +12,9 @@
 //! the recorded one. A `teleop sim --mcap` recording is re-run from its
 //! recorded config and seed ([`sim::replay`]) and every message compared.
 //! A recording's core channels (`core/ROLE`: every tick's inputs and
-//! outputs of a role's core) replay through fresh cores the same way for
-//! every role ([`cores::replay_cores`]).
+//! outputs of a role's core; a `teleop sim --mcap` recording's and a WMR
+//! `teleop run --mcap` one's) replay through fresh cores the same way for
+//! every role ([`cores::replay_cores`], [`cores::replay_run`]).
 
 pub mod cores;
 pub mod flight;

@@ -36,11 +36,12 @@ pub struct SimReplay {
 }
 
 /// Each channel's messages in order: (log time, data).
-type Messages = BTreeMap<String, Vec<(u64, Vec<u8>)>>;
+pub(crate) type Messages = BTreeMap<String, Vec<(u64, Vec<u8>)>>;
 /// The metadata records by name.
-type Metadata = BTreeMap<String, BTreeMap<String, String>>;
+pub(crate) type Metadata = BTreeMap<String, BTreeMap<String, String>>;
 
-fn load(path: &Path) -> Result<(Messages, Metadata), String> {
+/// Every message and metadata record of the MCAP file at `path`.
+pub(crate) fn load(path: &Path) -> Result<(Messages, Metadata), String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut msgs = Messages::new();
     let mut meta = BTreeMap::new();
@@ -60,11 +61,13 @@ fn load(path: &Path) -> Result<(Messages, Metadata), String> {
 }
 
 /// Whether `path` is a `teleop sim` recording (it names its scenario and
-/// seed and has no `master/inputs`).
+/// seed, has no `master/inputs` and its cores, if any, are the
+/// simulator's).
 pub fn is_sim_recording(path: &Path) -> bool {
     load(path).is_ok_and(|(m, meta)| {
         !m.contains_key("master/inputs")
             && meta.get("scenario").is_some_and(|s| s.contains_key("seed"))
+            && !super::cores::is_run_recording(&meta)
     })
 }
 
@@ -143,6 +146,7 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
     }
     let cores = super::cores::replay_cores(
         &config,
+        &super::cores::starts(&meta)?,
         recorded
             .iter()
             .map(|(t, m)| (t.as_str(), m.iter().map(|(_, d)| d.as_slice()).collect())),

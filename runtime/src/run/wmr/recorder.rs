@@ -5,14 +5,22 @@
 //! simulator's columns (`teleop_sim::scenario::wmr::teleop::COLUMNS`) from
 //! the newest sample of each stream, so the simulator's trace checks and
 //! figures run unchanged on it. A stream not heard yet gives NaN columns.
+//! With `--mcap` it also keeps every frame of `core/wmr_master` and
+//! `core/wmr_slave` (each tick's core inputs and outputs, what `teleop
+//! replay` feeds fresh cores), about 0.6 MB per second of run, kept in
+//! memory and written to the file with the trace at the end.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use teleop_roles::tape::CoreTape;
+use teleop_roles::wmr::{WmrMasterCore, WmrSlaveCore};
 use teleop_sim::scenario::wmr::teleop::{COLUMNS, Config};
 use teleop_sim::trace::Trace;
-use teleop_topics::{LoopDiag, Node, Subscriber, WmrMasterBooks, WmrSlaveBooks, WmrTruth, streams};
+use teleop_topics::{
+    CoreFrame, LoopDiag, Node, Subscriber, Topic, WmrMasterBooks, WmrSlaveBooks, WmrTruth, streams,
+};
 
 use super::books::WmrBooks;
 use crate::executor::{Clock, MonotonicClock, Periodic};
@@ -49,6 +57,8 @@ pub struct WmrRecording {
     pub rows: u64,
     /// Trace periods the recorder woke too late for.
     pub missed_rows: u64,
+    /// The cores' frames, if kept (`--mcap`): master, slave.
+    pub cores: Vec<CoreTape>,
 }
 
 struct Ports {
@@ -56,15 +66,30 @@ struct Ports {
     master: Subscriber<WmrMasterBooks>,
     slave: Subscriber<WmrSlaveBooks>,
     diag: Subscriber<LoopDiag>,
+    cores: Vec<(Subscriber<CoreFrame>, CoreTape)>,
+}
+
+/// A core's stream and its tape, opened only when the frames are kept.
+fn core_stream(
+    node: &Node,
+    topic: &Topic<CoreFrame>,
+    tape: CoreTape,
+) -> Result<(Subscriber<CoreFrame>, CoreTape), String> {
+    let sub = node
+        .subscriber(topic)
+        .map_err(|err| format!("recorder: {err}"))?;
+    Ok((sub, tape))
 }
 
 /// Record until `stop` is set, then drain once more; the trace's time
-/// zero is `origin_ns` (the run's start), no row after `end_ns`.
+/// zero is `origin_ns` (the run's start), no row after `end_ns`; with
+/// `keep_cores`, every core frame too.
 pub fn record(
     node: &Node,
     cfg: &Config,
     origin_ns: u64,
     end_ns: u64,
+    keep_cores: bool,
     stop: &Arc<AtomicBool>,
 ) -> Result<WmrRecording, String> {
     let e = |err: teleop_topics::OpenError| format!("recorder: {err}");
@@ -73,6 +98,22 @@ pub fn record(
         master: node.subscriber(&streams::WMR_MASTER).map_err(e)?,
         slave: node.subscriber(&streams::WMR_SLAVE).map_err(e)?,
         diag: node.subscriber(&streams::DIAG_LOOPS).map_err(e)?,
+        cores: if keep_cores {
+            vec![
+                core_stream(
+                    node,
+                    &streams::CORE_WMR_MASTER,
+                    CoreTape::of::<WmrMasterCore>(),
+                )?,
+                core_stream(
+                    node,
+                    &streams::CORE_WMR_SLAVE,
+                    CoreTape::of::<WmrSlaveCore>(),
+                )?,
+            ]
+        } else {
+            Vec::new()
+        },
     };
     let clock = MonotonicClock::new();
     let period_ns = Nanos::from_secs(cfg.run.record_period).0.max(1);
@@ -99,11 +140,15 @@ pub fn record(
             break;
         }
     }
-    let gaps = BTreeMap::from([
+    let mut gaps = BTreeMap::from([
         (streams::WMR_TRUTH.name, p.truth.stats().gaps),
         (streams::WMR_MASTER.name, p.master.stats().gaps),
         (streams::WMR_SLAVE.name, p.slave.stats().gaps),
     ]);
+    let topics = [streams::CORE_WMR_MASTER.name, streams::CORE_WMR_SLAVE.name];
+    for ((sub, _), name) in p.cores.iter().zip(topics) {
+        gaps.insert(name, sub.stats().gaps);
+    }
     Ok(WmrRecording {
         origin_ns,
         trace: r.trace,
@@ -115,6 +160,7 @@ pub fn record(
         gaps,
         rows: r.rows,
         missed_rows: timer.stats().missed,
+        cores: p.cores.into_iter().map(|(_, t)| t).collect(),
     })
 }
 
@@ -166,6 +212,11 @@ impl Recorder<'_> {
         }
         while let Ok(Some(d)) = p.diag.receive() {
             self.diag.insert(d.name.as_str().to_owned(), d);
+        }
+        for (sub, tape) in &mut p.cores {
+            while let Ok(Some(f)) = sub.receive() {
+                tape.frames.push(f.frame().to_vec());
+            }
         }
     }
 

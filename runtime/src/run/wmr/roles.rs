@@ -3,22 +3,21 @@
 
 use std::sync::Arc;
 
-use teleop_control::wmr::WmrMeasurement;
 use teleop_drivers::hil::{BaseOverTopics, RangesOverTopics};
 use teleop_drivers::lifecycle::Lifecycle;
 use teleop_drivers::select::AnyHaptic;
 use teleop_drivers::traits::{BaseMode, HapticDevice};
 use teleop_link::wire::{Direction, SampleKind};
 use teleop_roles::Nanos;
-use teleop_roles::wmr::WmrLinkParams;
-use teleop_sim::scenario::wmr::teleop::SONAR_SILENT_PERIODS;
+use teleop_sim::scenario::wmr::teleop::{master_core, slave_core};
 use teleop_topics::{Node, streams};
 
 use crate::config::WmrRunConfig;
 use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::loops::core_frames::CoreFrames;
 use crate::loops::wmr_master::{WmrMasterCounts, WmrMasterLoop, WmrMasterPorts};
 use crate::loops::wmr_plant::{WmrPlantCounts, WmrPlantLoop};
-use crate::loops::wmr_slave::{WmrSlaveCounts, WmrSlaveLoop, WmrSlavePorts, WmrSlaveSettings};
+use crate::loops::wmr_slave::{WmrSlaveCounts, WmrSlaveLoop, WmrSlavePorts};
 use crate::run::thread::RtLoop;
 
 fn e<E: core::fmt::Display>(what: &'static str) -> impl Fn(E) -> String {
@@ -50,17 +49,6 @@ pub fn plant(
     }
 }
 
-/// The link parameters of one side: its own send period (the channel
-/// model's), the scenario's watchdog, and whether it starts held (see
-/// [`crate::run::slave_starts_held`]).
-fn link(cfg: &WmrRunConfig, send_period: f64, held_at_start: bool) -> WmrLinkParams {
-    WmrLinkParams {
-        send_period: Nanos::from_secs(send_period),
-        watchdog: cfg.scenario.watchdog,
-        held_at_start,
-    }
-}
-
 /// What the WMR master loop hands back.
 #[derive(Debug, Clone)]
 pub struct WmrMasterSummary {
@@ -72,6 +60,10 @@ pub struct WmrMasterSummary {
     pub accepted: u64,
     /// Refused.
     pub rejected: u64,
+    /// The time its core was built to start at.
+    pub started: Nanos,
+    /// Ticks whose frame did not reach `core/wmr_master`.
+    pub frames_lost: u64,
 }
 
 impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
@@ -89,6 +81,8 @@ impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
             link: self.link(),
             accepted: c.accepted,
             rejected: c.rejected,
+            started: self.started(),
+            frames_lost: self.frames_lost(),
         }
     }
 }
@@ -111,19 +105,16 @@ pub fn master(
                 .publisher(&streams::WMR_TO_SLAVE)
                 .map_err(e("master"))?,
             books: node.publisher(&streams::WMR_MASTER).map_err(e("master"))?,
+            frames: CoreFrames::new(
+                node.publisher(&streams::CORE_WMR_MASTER)
+                    .map_err(e("master"))?,
+            ),
         };
-        WmrMasterLoop::new(
-            s.mode,
-            s.master,
-            &s.scaling,
-            link(&cfg, s.link.master_to_slave.send_period, false),
-            device,
-            down,
-            ports,
-            t0,
-            session,
-        )
-        .map_err(e("master"))
+        let started = Nanos::from_secs(t0);
+        let core = master_core(s, started).map_err(e("master"))?;
+        Ok(WmrMasterLoop::new(
+            core, started, device, down, ports, session,
+        ))
     }
 }
 
@@ -138,6 +129,10 @@ pub struct WmrSlaveSummary {
     pub accepted: u64,
     /// Refused.
     pub rejected: u64,
+    /// The time its core was built to start at.
+    pub started: Nanos,
+    /// Ticks whose frame did not reach `core/wmr_slave`.
+    pub frames_lost: u64,
 }
 
 impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
@@ -155,6 +150,8 @@ impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
             link: self.link(),
             accepted: c.accepted,
             rejected: c.rejected,
+            started: self.started(),
+            frames_lost: self.frames_lost(),
         }
     }
 }
@@ -195,22 +192,22 @@ pub fn slave(
                 .publisher(&streams::WMR_TO_MASTER)
                 .map_err(e("slave"))?,
             books: node.publisher(&streams::WMR_SLAVE).map_err(e("slave"))?,
+            frames: CoreFrames::new(
+                node.publisher(&streams::CORE_WMR_SLAVE)
+                    .map_err(e("slave"))?,
+            ),
         };
-        let settings = WmrSlaveSettings {
-            mode: s.mode,
-            params: s.slave,
-            scaling: s.scaling,
-            field: s.obstacle_force,
-            link: link(&cfg, s.link.slave_to_master.send_period, held),
-            // As the simulator: silent after five of the ring's periods.
-            sonar_timeout: SONAR_SILENT_PERIODS / s.sonar.rate,
-            start: WmrMeasurement {
-                nu: 0.0,
-                omega: 0.0,
-                phi: s.start.phi,
-            },
-            inertia: s.wmr_dynamic.inertia,
+        let started = Nanos::from_secs(t0);
+        let core = slave_core(s, held, started).map_err(e("slave"))?;
+        // The robot's `½Iω²` is part of `V_ω` in (3.14), for the dynamic
+        // robot only.
+        let inertia = if s.mode.is_dynamic() {
+            s.wmr_dynamic.inertia
+        } else {
+            0.0
         };
-        WmrSlaveLoop::new(&settings, base, sonar, up, ports, t0, session).map_err(e("slave"))
+        Ok(WmrSlaveLoop::new(
+            core, started, inertia, base, sonar, up, ports, session,
+        ))
     }
 }

@@ -25,6 +25,8 @@ pub struct WmrRunOptions {
     pub duration: f64,
     /// The shared start (Unix seconds), see [`crate::run::RunOptions`].
     pub start_at: Option<f64>,
+    /// Keep every core frame for the recording (`--mcap`).
+    pub keep_cores: bool,
 }
 
 /// Everything a WMR run produced.
@@ -46,6 +48,9 @@ pub struct WmrRunResult {
     pub link: Option<LinkSummary>,
     /// This process's session id.
     pub session: u64,
+    /// Whether the slave started held, awaiting re-engage (its core was
+    /// built so; replay builds its fresh core the same).
+    pub slave_held_at_start: bool,
     /// Dead nodes cleaned when the loops' nodes were created.
     pub cleaned_dead_nodes: u64,
     /// Stopped by SIGINT/SIGTERM.
@@ -104,6 +109,7 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
             )
         })
         .transpose()?;
+    let slave_held_at_start = crate::run::slave_starts_held(role, opts.start_at);
     let slave = role
         .runs(Role::Slave)
         .then(|| {
@@ -112,11 +118,7 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
                 &th.slave,
                 lp.slave,
                 0,
-                roles::slave(
-                    cfg.clone(),
-                    crate::run::slave_starts_held(role, opts.start_at),
-                    session,
-                ),
+                roles::slave(cfg.clone(), slave_held_at_start, session),
             )
         })
         .transpose()?;
@@ -126,12 +128,13 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
         .then(|| {
             let cfg = cfg.clone();
             let stop = recorder_stop.clone();
+            let keep = opts.keep_cores;
             std::thread::Builder::new()
                 .name("tp-recorder".into())
                 .spawn(move || {
                     let node = open_node(&cfg.rt.rt.namespace, "recorder")
                         .map_err(|e| format!("recorder: {e}"))?;
-                    record(&node, &cfg.scenario, start_ns, end_ns, &stop)
+                    record(&node, &cfg.scenario, start_ns, end_ns, keep, &stop)
                 })
                 .map_err(RunError::Spawn)
         })
@@ -156,6 +159,7 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
         recording,
         link,
         session,
+        slave_held_at_start,
         cleaned_dead_nodes: cleaned,
         interrupted,
         duration,

@@ -38,7 +38,7 @@ use teleop_control::ParamError;
 use teleop_control::watchdog::WatchdogParams;
 use teleop_control::wmr::{
     MasterToSlave, ObstacleForceParams, SlaveToMaster, WmrCommand, WmrMaster, WmrMasterParams,
-    WmrMode, WmrScaling, WmrSlave, WmrSlaveParams, predicted_cruising_force,
+    WmrMeasurement, WmrMode, WmrScaling, WmrSlave, WmrSlaveParams, predicted_cruising_force,
     predicted_hard_contact_force,
 };
 use teleop_roles::Nanos;
@@ -496,7 +496,8 @@ pub(super) fn run(
     sc.validate().map_err(|e| invalid("scaling", e))?;
     let mut stick = Joystick::new(cfg.joystick).map_err(|e| invalid("joystick", e))?;
     let mut robot = Robot::new(mode, cfg.wmr_dynamic, cfg.wmr_kinematic, start(&cfg))?;
-    let (mut master, mut slave) = build_cores(&cfg, &stick, &robot)?;
+    let mut master = master_core(&cfg, Nanos::ZERO)?;
+    let mut slave = slave_core(&cfg, false, Nanos::ZERO)?;
     let mut tapes = cfg.run.record_cores.then(|| {
         (
             CoreTape::of::<WmrMasterCore>(),
@@ -852,50 +853,71 @@ fn start(cfg: &Config) -> WmrState {
     }
 }
 
-/// The master and slave cores of a run, at its start: the device at rest
-/// in `stick`'s position, the robot in `robot`'s.
-fn build_cores(
-    cfg: &Config,
-    stick: &Joystick,
-    robot: &Robot,
-) -> Result<(WmrMasterCore, WmrSlaveCore), ScenarioError> {
-    let sc = cfg.scaling;
-    let link = |c: &ChannelParams| WmrLinkParams {
-        send_period: Nanos::from_secs(c.send_period),
-        watchdog: cfg.watchdog,
-        held_at_start: false,
-    };
-    let master = WmrMasterCore::new(
+/// The master core of a run of `cfg` whose first tick is at `t0`: the
+/// device at rest at its centre, ȳ(0) = q(0) = 0 (the joystick model's
+/// start, a homed Phantom). The one construction the simulator, the
+/// runtime's WMR master loop and `teleop replay` use.
+pub fn master_core(cfg: &Config, t0: Nanos) -> Result<WmrMasterCore, ScenarioError> {
+    WmrMasterCore::new(
         cfg.mode,
         cfg.master,
-        &sc,
-        stick.q(),
-        link(&cfg.link.master_to_slave),
-        Nanos::ZERO,
+        &cfg.scaling,
+        Vector2::zeros(),
+        link_params(cfg, &cfg.link.master_to_slave, false),
+        t0,
     )
-    .map_err(|e| invalid("master", e))?;
-    let slave = WmrSlaveCore::new(
-        cfg.mode,
-        cfg.slave,
-        &sc,
-        &robot.measurement(),
-        cfg.obstacle_force,
-        link(&cfg.link.slave_to_master),
-        Nanos::from_secs(SONAR_SILENT_PERIODS / cfg.sonar.rate),
-        Nanos::ZERO,
-    )
-    .map_err(|e| invalid("slave", e))?;
-    Ok((master, slave))
+    .map_err(|e| invalid("master", e))
 }
 
-/// Fresh master and slave cores for the run whose whole configuration is
-/// `config` (a recording's), as [`run`] builds them: what a replay of the
-/// run's core recordings feeds.
+/// The slave core of a run of `cfg` whose first tick is at `t0`: the robot
+/// at rest at `[start]` (the heading law's set-point starts from its φ),
+/// silent sonars after [`SONAR_SILENT_PERIODS`] of the ring's periods;
+/// `held_at_start`: it waits for the operator's re-engage before it
+/// moves (a slave process started into a running link). The one
+/// construction the simulator, the runtime's WMR slave loop and `teleop
+/// replay` use.
+pub fn slave_core(
+    cfg: &Config,
+    held_at_start: bool,
+    t0: Nanos,
+) -> Result<WmrSlaveCore, ScenarioError> {
+    let at_rest = WmrMeasurement {
+        nu: 0.0,
+        omega: 0.0,
+        phi: cfg.start.phi,
+    };
+    WmrSlaveCore::new(
+        cfg.mode,
+        cfg.slave,
+        &cfg.scaling,
+        &at_rest,
+        cfg.obstacle_force,
+        link_params(cfg, &cfg.link.slave_to_master, held_at_start),
+        Nanos::from_secs(SONAR_SILENT_PERIODS / cfg.sonar.rate),
+        t0,
+    )
+    .map_err(|e| invalid("slave", e))
+}
+
+/// One side's link parameters: its channel's send period, the scenario's
+/// watchdog.
+fn link_params(cfg: &Config, c: &ChannelParams, held_at_start: bool) -> WmrLinkParams {
+    WmrLinkParams {
+        send_period: Nanos::from_secs(c.send_period),
+        watchdog: cfg.watchdog,
+        held_at_start,
+    }
+}
+
+/// Fresh master and slave cores for the simulated run whose whole
+/// configuration is `config` (a recording's), as [`run`] builds them: what
+/// a replay of the run's core recordings feeds.
 pub fn cores(config: &str) -> Result<(WmrMasterCore, WmrSlaveCore), ScenarioError> {
     let cfg: Config = config::load(config, None)?;
-    let stick = Joystick::new(cfg.joystick).map_err(|e| invalid("joystick", e))?;
-    let robot = Robot::new(cfg.mode, cfg.wmr_dynamic, cfg.wmr_kinematic, start(&cfg))?;
-    build_cores(&cfg, &stick, &robot)
+    Ok((
+        master_core(&cfg, Nanos::ZERO)?,
+        slave_core(&cfg, false, Nanos::ZERO)?,
+    ))
 }
 
 /// The checks of a WMR run from its books and its trace: the port and
