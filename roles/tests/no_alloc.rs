@@ -59,6 +59,7 @@ fn wmr_ticks_do_not_allocate() {
                     q: Vector2::new(0.01 * (k as f64 * 1e-3).sin(), 0.004),
                     q_dot: Vector2::zeros(),
                     reengage: k % 500 == 0,
+                    released_at: (k % 700 == 0).then(|| Vector2::new(0.001, 0.0)),
                 });
                 let out = m.tick(
                     now,

@@ -76,6 +76,7 @@ fn recorded() -> (CoreTape, CoreTape) {
                 q: Vector2::new(0.02 * t.sin(), 0.01 * (2.0 * t).cos()),
                 q_dot: Vector2::new(0.02 * t.cos(), -0.02 * (2.0 * t).sin()),
                 reengage: false,
+                released_at: None,
             }),
             packets,
         };

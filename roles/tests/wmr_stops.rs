@@ -100,6 +100,7 @@ fn run(mode: WmrMode, ms: u64, script: Script) -> Run {
             q: Vector2::from(PUSH),
             q_dot: Vector2::zeros(),
             reengage: (script.press.0..script.press.1).contains(&k),
+            released_at: None,
         };
         let out = m.tick(
             now,

@@ -116,25 +116,6 @@ fn seq_of(json: &str) -> u64 {
     v["header"]["seq"].as_u64().or(v["step"].as_u64()).unwrap()
 }
 
-/// The count `N` in `"{loop}: N ticks of ..., N/N {output} messages
-/// identical"`, after checking the line says all were identical.
-fn identical_ticks(said: &str, name: &str, output: &str) -> u64 {
-    let line = said
-        .lines()
-        .find(|l| l.starts_with(&format!("replay: {name}: ")))
-        .unwrap_or_else(|| panic!("no `{name}` line in: {said}"));
-    let n: u64 = line
-        .strip_prefix(&format!("replay: {name}: "))
-        .and_then(|s| s.split(' ').next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("{line}"));
-    assert!(
-        line.contains(&format!("{n}/{n} {output} messages identical")),
-        "{line}"
-    );
-    n
-}
-
 /// `file` copied to `dst` with the `n`-th number of `field` (read flat)
 /// in the first message of `topic` from the `from`-th on for which `pick`
 /// holds nudged by 1e-3; the sequence number of that message.
@@ -248,6 +229,31 @@ fn core_ticks_identical(said: &str, role: &str) -> u64 {
         .unwrap_or_else(|| panic!("no identical `{role}` line: {said}"))
 }
 
+/// Which frame to alter.
+type FramePick = dyn Fn(&[u8]) -> bool;
+
+/// The frame index, from `from` on, of the first `topic` frame for which
+/// `pick(frame)` holds, in the recording at `file`.
+fn first_frame(file: &Path, topic: &str, from: usize, pick: impl Fn(&[u8]) -> bool) -> usize {
+    let bytes = std::fs::read(file).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topic)
+        .enumerate()
+        .skip(from)
+        .find(|(_, m)| pick(&m.data))
+        .map(|(i, _)| i)
+        .unwrap_or_else(|| panic!("no {topic} frame to alter from #{from}"))
+}
+
+/// A UAV run of `teleop run --mcap` (4.5 s; the three cores' ticks on
+/// `core/ROLE`, published by the loops, drained by the recorder with the
+/// `cores` record: start times, the master's force limit) replays through
+/// fresh cores; one input of each core altered mid-run (a device
+/// position, an estimate velocity, a motion-capture position) makes that
+/// core, and only it, differ at that tick; a frame the recorder missed,
+/// and a recording without the `cores` record, are refused.
 #[test]
 fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
     let dir = scratch("replay-rt");
@@ -262,119 +268,82 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out));
 
-    // The whole recording: every loop identical. The tick counts are the
+    // The whole recording: every core identical. The tick counts are the
     // loops' own (a loaded host skips periods), so only require that each
-    // loop ran a good part of its 4.5 s.
+    // ran a good part of its 4.5 s (1 kHz, 100 Hz, 50 Hz).
     let r = replay(&file);
-    let said = String::from_utf8_lossy(&r.stdout).into_owned();
-    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    let said = text(&r);
+    assert_eq!(r.status.code(), Some(0), "{said}");
     eprintln!("{said}");
-    assert!(
-        identical_ticks(&said, "master", "master/state") > 1000,
-        "{said}"
-    );
-    assert!(
-        identical_ticks(&said, "virtual point", "vp/state") > 100,
-        "{said}"
-    );
-    assert!(
-        identical_ticks(&said, "flight", "uav/estimate") > 50,
-        "{said}"
-    );
-
-    // One input of each loop altered mid-run: that loop differs at that
-    // tick, not before; the others stay identical.
-    let cases = [
-        (
-            "master",
-            "master/inputs",
-            "position",
-            700,
-            &(|_: &serde_json::Value| true) as &dyn Fn(&serde_json::Value) -> bool,
-        ),
-        (
-            "virtual point",
-            "vp/inputs",
-            "estimate_velocity",
-            100,
-            &|v: &serde_json::Value| v["estimate_read"] == 1 && v["estimate_valid"] == 1,
-        ),
-        (
-            "flight",
-            "flight/inputs",
-            "frame_position",
-            50,
-            &|v: &serde_json::Value| v["n_frames"].as_u64().unwrap_or(0) > 0,
-        ),
-    ];
-    for (name, topic, field, from, pick) in cases {
-        let altered = dir.join("altered.mcap");
-        let at = nudge(&file, &altered, topic, from, pick, (field, 0));
-        let r = replay(&altered);
-        let said = String::from_utf8_lossy(&r.stdout).into_owned();
-        assert_eq!(r.status.code(), Some(1), "{topic}: {}", text(&r));
-        assert!(
-            said.contains(&format!("replay: {name}: tick {at} differs")),
-            "{topic} #{at}: {said}"
-        );
-        assert!(
-            said.contains("recorded: {") && said.contains("replayed: {"),
-            "{said}"
-        );
-        assert_eq!(
-            said.matches("differs").count(),
-            1,
-            "only {name} differs: {said}"
-        );
+    for (role, at_least) in [
+        ("haptic_master", 3000),
+        ("virtual_environment", 300),
+        ("flight", 150),
+    ] {
+        let n = core_ticks_identical(&said, role);
+        assert!(n >= at_least, "{role}: {n} ticks: {said}");
     }
 
-    // A master-only recording (no virtual-point and flight inputs): the
-    // master replayed, the others named as not recorded.
-    let master_only = dir.join("master-only.mcap");
-    rewrite(&file, &master_only, |topic, _, json| {
-        (topic != "vp/inputs" && topic != "flight/inputs").then(|| json.to_owned())
-    });
-    let r = replay(&master_only);
-    let said = String::from_utf8_lossy(&r.stdout).into_owned();
-    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
-    identical_ticks(&said, "master", "master/state");
-    assert!(
-        said.contains("virtual point: not replayed, the recording has no `vp/inputs`"),
-        "{said}"
-    );
+    // Frame layouts (`teleop_roles::record`, little-endian): `now` (8),
+    // then the inputs. Master: `dt` (8), the reading's tag (1), its `t`
+    // (8), `q.x` at 25. Virtual environment: the estimate's tag at 8, its
+    // `t` (8), `p.x` at 17. Flight: `dt` (8), the frames' count (8) at
+    // 16, the first frame's `t` (8), `p.x` at 32. Byte 6 of the float is
+    // flipped (a change of a few per cent).
+    let cases: [(&str, usize, &FramePick, usize); 3] = [
+        ("haptic_master", 700, &|d| d[16] == 1, 25),
+        ("virtual_environment", 100, &|d| d[8] == 1, 41),
+        ("flight", 50, &|d| d[16] > 0, 32),
+    ];
+    for (role, from, pick, at) in cases {
+        let topic = format!("core/{role}");
+        let tick = first_frame(&file, &topic, from, pick);
+        let altered = dir.join("altered.mcap");
+        rewrite_bytes(&file, &altered, |t, i, data| {
+            let mut d = data.to_vec();
+            if t == topic && i == tick {
+                d[at + 6] ^= 0x10;
+            }
+            Some(d)
+        });
+        let r = replay(&altered);
+        let said = text(&r);
+        assert_eq!(r.status.code(), Some(1), "{role}: {said}");
+        assert!(
+            said.contains(&format!("core `{role}` differs: tick #{tick} ")),
+            "{role} #{tick}: {said}"
+        );
+        assert_eq!(said.matches("differs").count(), 1, "only {role}: {said}");
+    }
 
-    // Without any inputs (an old recording): exit 2, saying so.
-    let old = dir.join("old.mcap");
-    rewrite(&file, &old, |topic, _, json| {
-        (!topic.ends_with("/inputs")).then(|| json.to_owned())
+    // A frame the recorder missed: exit 2 naming the gap.
+    let gap = dir.join("gap.mcap");
+    rewrite_bytes(&file, &gap, |t, i, d| {
+        (t != "core/virtual_environment" || i != 30).then(|| d.to_vec())
     });
-    let r = replay(&old);
+    let r = replay(&gap);
     assert_eq!(r.status.code(), Some(2), "{}", text(&r));
     assert!(
-        String::from_utf8_lossy(&r.stderr).contains("no `master/inputs`"),
+        text(&r).contains("`core/virtual_environment` has a gap after frame #30 (next #32)"),
         "{}",
         text(&r)
     );
 
-    // An output the recorder missed: exit 2 naming the gap.
-    for (topic, index) in [("master/state", 300), ("vp/state", 30)] {
-        let gap = dir.join("gap.mcap");
-        let mut missing = 0;
-        rewrite(&file, &gap, |t, i, json| {
-            if t == topic && i == index {
-                missing = seq_of(json);
-                return None;
+    // Without the `cores` record (a recording made before it): exit 2,
+    // saying so.
+    let old = dir.join("old.mcap");
+    rewrite_with_metadata(
+        &file,
+        &old,
+        |name, m| {
+            if name == "cores" {
+                m.clear();
             }
-            Some(json.to_owned())
-        });
-        let r = replay(&gap);
-        let err = String::from_utf8_lossy(&r.stderr).into_owned();
-        assert_eq!(r.status.code(), Some(2), "{}", text(&r));
-        assert!(
-            err.contains(&format!("{topic} missing [{missing}..={missing}]")),
-            "{err}"
-        );
-    }
+        },
+        |_, _, d| Some(d.to_vec()),
+    );
+    let r = replay(&old);
+    assert_eq!(r.status.code(), Some(2), "{}", text(&r));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

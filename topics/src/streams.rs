@@ -130,6 +130,15 @@ pub const FLIGHT_INPUTS: Topic<FlightInputs> = Topic::new("flight/inputs", REPLA
 pub const CORE_WMR_MASTER: Topic<CoreFrame> = Topic::new("core/wmr_master", REPLAYED);
 /// `core/wmr_slave`: every tick of the WMR slave's core → recorder, 500 Hz.
 pub const CORE_WMR_SLAVE: Topic<CoreFrame> = Topic::new("core/wmr_slave", REPLAYED);
+/// `core/haptic_master`: every tick of the UAV teleoperation's haptic
+/// master core → recorder, 1 kHz.
+pub const CORE_HAPTIC_MASTER: Topic<CoreFrame> = Topic::new("core/haptic_master", REPLAYED);
+/// `core/virtual_environment`: every tick of the virtual-environment core
+/// → recorder, 100 Hz.
+pub const CORE_VIRTUAL_ENVIRONMENT: Topic<CoreFrame> =
+    Topic::new("core/virtual_environment", REPLAYED_SLOW);
+/// `core/flight`: every tick of the flight core → recorder, 50 Hz.
+pub const CORE_FLIGHT: Topic<CoreFrame> = Topic::new("core/flight", REPLAYED_SLOW);
 /// `diag/loops`: every loop's deadline statistics, about 1 Hz each; one
 /// publisher per loop.
 pub const DIAG_LOOPS: Topic<LoopDiag> = Topic::new(

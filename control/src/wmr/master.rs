@@ -222,6 +222,25 @@ impl WmrMaster {
         }
     }
 
+    /// The device's force went to zero with the stick at `q` and stays
+    /// zero until the next [`step`](Self::step): its amplifier let go of a
+    /// stale force, or the loop commanded its safe state. As
+    /// [`HapticMaster::release`](crate::master::HapticMaster::release) for
+    /// the 3-DOF master: the period that began at the last step is booked
+    /// with the law's force up to `q` and with no force from `q` on (the
+    /// accounting velocity of an applied force of zero, the laws (3.6),
+    /// (3.8) taken at `q` at rest), so each axis' `D_min` counts only the
+    /// work the device really did (errata items 8-9). A non-finite `q`
+    /// breaks the chains instead (nothing credited for the open period).
+    pub fn release(&mut self, q: &Vector2<f64>) {
+        let zero = Vector2::zeros();
+        let law = self.law(q, &zero);
+        let v = accounting_velocity(&zero, &self.damping, &law, &zero);
+        for i in 0..2 {
+            self.pspm[i].observe(&Vector1::new(q[i]), &Vector1::new(v[i]));
+        }
+    }
+
     /// A packet from the slave, at device position `q` (this tick's
     /// measurement, before [`step`](Self::step)). Both axes' PSPMs take `y(k)` from
     /// `packet.signal`; the shuffled energy goes to the `c₂` PSPM in the

@@ -16,4 +16,7 @@ pub struct WmrCounts {
     pub rejected: u64,
     /// Packets sent.
     pub sent: u64,
+    /// Stretches of zero force the master booked as such (its device's
+    /// amplifier let go, [`WmrMaster::release`](teleop_control::wmr::WmrMaster::release)).
+    pub releases: u64,
 }

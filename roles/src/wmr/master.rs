@@ -22,6 +22,10 @@ pub struct StickReading {
     pub q_dot: Vector2<f64>,
     /// The operator's re-engage button is pressed.
     pub reengage: bool,
+    /// The device's amplifier let go of the last force: zero force since
+    /// the stick was here \[m\] (booked as such,
+    /// [`WmrMaster::release`], errata 8-9).
+    pub released_at: Option<Vector2<f64>>,
 }
 
 /// One tick's inputs.
@@ -118,8 +122,12 @@ impl WmrMasterCore {
     /// law's PSPMs, the law stepped over the period since the last tick
     /// (the law's `servo_period` at the first), the sends due. A missing
     /// or non-finite reading gives zero force and refuses this tick's
-    /// packets (the law needs `q` to take them). Allocation-free.
+    /// packets (the law needs `q` to take them). A stretch in which the
+    /// device pushed nothing is booked as such ([`WmrMaster::release`])
+    /// from where the reading says it began; a device that does not say
+    /// leaves the books assuming the last force held. Allocation-free.
     pub fn tick(&mut self, now: Nanos, inputs: &WmrMasterInputs) -> WmrMasterOutputs {
+        let stepped = self.last_tick.is_some();
         let period = self
             .last_tick
             .map_or(self.law.params().servo_period, |l| now.since(l).secs());
@@ -129,6 +137,7 @@ impl WmrMasterCore {
             q: Vector2::repeat(f64::NAN),
             q_dot: Vector2::repeat(f64::NAN),
             reengage: false,
+            released_at: None,
         };
         let mut reading = inputs.reading.unwrap_or(nan);
         let usable = reading
@@ -141,6 +150,15 @@ impl WmrMasterCore {
             // chains broken (nothing credited for the open period), the next
             // packet flagged faulty.
             reading = nan;
+        }
+        // A stretch in which the device pushed nothing, booked as such from
+        // where it began (before this tick's receptions move ȳ).
+        if let Some(x) = reading.released_at
+            && usable
+            && stepped
+        {
+            self.counts.releases += 1;
+            self.law.release(&x);
         }
         let received = inputs.packets.as_slice();
         self.counts.received += received.len() as u64 + u64::from(inputs.packets.overflow());

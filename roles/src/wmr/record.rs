@@ -67,14 +67,20 @@ record_struct!(SlaveToMaster {
     flags
 });
 record_struct!(WmrMeasurement { nu, omega, phi });
-record_struct!(StickReading { q, q_dot, reengage });
+record_struct!(StickReading {
+    q,
+    q_dot,
+    reengage,
+    released_at
+});
 record_struct!(WmrCounts {
     bad_readings,
     received,
     accepted,
     modulated,
     rejected,
-    sent
+    sent,
+    releases
 });
 record_struct!(WmrMasterInputs { reading, packets });
 record_struct!(WmrMasterState {

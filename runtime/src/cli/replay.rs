@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use teleop_runtime::replay::rt;
 
 fn sim(path: &std::path::Path) -> ExitCode {
     match teleop_runtime::replay::sim::replay(path) {
@@ -69,56 +68,19 @@ pub struct ReplayArgs {
     file: PathBuf,
 }
 
-/// Run `teleop replay`: exit 0 if every recorded output of every loop
+/// Run `teleop replay`: exit 0 if every recorded output of every core
 /// replayed is identical, 1 at a difference, 2 if the file cannot be
 /// replayed.
 pub fn run(args: ReplayArgs) -> ExitCode {
     if teleop_runtime::replay::sim::is_sim_recording(&args.file) {
         return sim(&args.file);
     }
-    if teleop_runtime::replay::cores::is_run_file(&args.file) {
-        return match teleop_runtime::replay::cores::replay_run(&args.file) {
-            Err(e) => {
-                eprintln!("teleop replay: {e}");
-                ExitCode::from(2)
-            }
-            Ok(r) if cores(&r) => ExitCode::SUCCESS,
-            Ok(_) => ExitCode::from(1),
-        };
-    }
-    let out = match rt::replay(&args.file) {
-        Ok(o) => o,
+    match teleop_runtime::replay::cores::replay_run(&args.file) {
         Err(e) => {
             eprintln!("teleop replay: {e}");
-            return ExitCode::from(2);
+            ExitCode::from(2)
         }
-    };
-    let mut code = ExitCode::SUCCESS;
-    for l in &out.loops {
-        if let Some(m) = &l.first_mismatch {
-            println!(
-                "replay: {}: tick {} differs (after {} identical {} messages)\n  recorded: {}\n  replayed: {}",
-                l.name, m.seq, l.identical, l.output, m.recorded, m.replayed
-            );
-            code = ExitCode::from(1);
-            continue;
-        }
-        println!(
-            "replay: {}: {} ticks of {}, {}/{} {} messages identical",
-            l.name, l.ticks, l.inputs, l.identical, l.recorded, l.output
-        );
-        if l.identical != l.recorded {
-            println!(
-                "replay: {}: {} recorded {} messages had no recorded inputs",
-                l.name,
-                l.recorded - l.identical,
-                l.output
-            );
-            code = ExitCode::from(1);
-        }
+        Ok(r) if cores(&r) => ExitCode::SUCCESS,
+        Ok(_) => ExitCode::from(1),
     }
-    for [name, topic] in &out.not_recorded {
-        println!("replay: {name}: not replayed, the recording has no `{topic}`");
-    }
-    code
 }

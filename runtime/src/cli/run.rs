@@ -302,8 +302,8 @@ fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
         );
         mcap_failed = true;
     }
-    if let (Some(p), Some(o)) = (&args.mcap, &wr) {
-        match teleop_runtime::run::wmr::report::write_mcap(p, &cfg, &result, o) {
+    if let (Some(p), Some(o), Some(rec)) = (&args.mcap, &wr, &result.recording) {
+        match teleop_runtime::run::wmr::report::write_mcap(p, &cfg, rec, o) {
             Ok(n) => println!("recording -> {} ({n} messages)", p.display()),
             Err(e) => {
                 eprintln!("teleop run: --mcap {}: {e}", p.display());

@@ -10,6 +10,8 @@ use teleop_roles::tape::{MAX_FRAME, encode_frame};
 use teleop_roles::{Core, Nanos};
 use teleop_topics::{CORE_FRAME_BYTES, CoreFrame, Publisher};
 
+use crate::record::core_starts::CoreStart;
+
 const _: () = assert!(
     MAX_FRAME == CORE_FRAME_BYTES,
     "a core frame must fit the stream's sample"
@@ -24,11 +26,14 @@ pub struct CoreFrames<C: Core> {
 }
 
 impl<C: Core> CoreFrames<C> {
-    /// Publish on `out` (the stream of `C`'s role).
-    pub fn new(out: Publisher<CoreFrame>) -> Self {
+    /// Publish on `out` (the stream of `C`'s role) the frames of a core
+    /// built as `start` says.
+    pub fn new(out: Publisher<CoreFrame>, start: CoreStart) -> Self {
+        let mut frame = CoreFrame::default();
+        start.stamp(&mut frame);
         Self {
             out,
-            frame: CoreFrame::default(),
+            frame,
             too_big: 0,
             _core: PhantomData,
         }
@@ -41,6 +46,7 @@ impl<C: Core> CoreFrames<C> {
         match encode_frame::<C>(now, inputs, outputs, &mut self.frame.bytes) {
             Ok(n) => {
                 self.frame.len = n as u32;
+                self.frame.frames_lost = self.lost();
                 let _ = self.out.publish(now.0, self.frame);
             }
             Err(_) => self.too_big += 1,

@@ -10,7 +10,7 @@
 //! and publishes the tick's inputs on `flight/inputs` so a recording can
 //! replay it (`teleop replay`).
 
-use teleop_control::uav::{BacksteppingParams, DesiredTrajectory, EstimatorParams};
+use teleop_control::uav::DesiredTrajectory;
 use teleop_drivers::traits::{MotionCapture, Uav, UavCommand};
 use teleop_drivers::{Error as _, ErrorKind};
 use teleop_roles::Nanos;
@@ -21,6 +21,7 @@ use teleop_topics::{
     FLIGHT_MAX_FRAMES, FlightInputs, Publisher, Subscriber, UavEstimateSample, VpState, mocap_end,
 };
 
+use super::core_frames::CoreFrames;
 use super::{arr, v3};
 
 const _: () = assert!(FLIGHT_MAX_FRAMES == MAX_FRAMES);
@@ -95,8 +96,10 @@ pub struct FlightPorts {
     pub vp_in: Subscriber<VpState>,
     /// The estimate and command of each tick (`uav/estimate`).
     pub estimate_out: Publisher<UavEstimateSample>,
-    /// The inputs of each tick (`flight/inputs`).
+    /// The inputs of each tick (`flight/inputs`, for viewing).
     pub inputs_out: Publisher<FlightInputs>,
+    /// Each tick's core inputs and outputs (`core/flight`).
+    pub frames: CoreFrames<Flight>,
 }
 
 /// The flight loop over a vehicle `U` and a motion-capture system `M`.
@@ -111,27 +114,29 @@ pub struct FlightLoop<U: Uav, M: MotionCapture> {
 }
 
 impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
-    /// The loop flying `uav` after the desired trajectory of `ports`, with
-    /// `mocap`'s body `body` as the vehicle, holding it where it is until
-    /// the first trajectory of a placed virtual point arrives.
+    /// The loop around `core` (built by
+    /// [`FlightRig::core`](teleop_sim::scenario::uav::rig::FlightRig::core),
+    /// as the simulator's and replay's, started at `t0`) flying `uav` after
+    /// the desired trajectory of `ports`, with `mocap`'s body `body` as the
+    /// vehicle, holding it where it is until the first trajectory of a
+    /// placed virtual point arrives.
     pub fn new(
-        backstepping: BacksteppingParams,
-        estimator: EstimatorParams,
+        core: Flight,
         uav: U,
         mocap: M,
         body: &'static str,
         ports: FlightPorts,
         t0: f64,
-    ) -> Result<Self, teleop_control::ParamError> {
-        Ok(Self {
-            core: Flight::new(backstepping, estimator, Nanos::from_secs(t0))?,
+    ) -> Self {
+        Self {
+            core,
             uav,
             mocap,
             body,
             ports,
             t0,
             write_errors: 0,
-        })
+        }
     }
 
     /// One tick at `t` (seconds of `CLOCK_MONOTONIC`) after `dt` seconds.
@@ -162,6 +167,7 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
             desired: desired.map(self::desired),
         };
         let out = self.core.tick(now, &core_in);
+        self.ports.frames.publish(now, &core_in, &out);
         // Nothing written when the vehicle is lost: its failsafe flies.
         if let Some(c) = &out.command {
             let c = UavCommand {

@@ -7,13 +7,12 @@
 //! The tick's logic is [`Master`] (`teleop_roles`, run by the simulator
 //! too); this loop does the I/O around it, converting the device reading
 //! and the packets to the core's inputs and its outputs to topic samples
-//! and publishes the tick's inputs on `master/inputs` so a recording can
-//! replay it (`teleop replay`). Each `q(k)` packet carries this process's
+//! and publishes the tick's frame on `core/haptic_master` so a recording
+//! can replay it through a fresh core (`teleop replay`), and its inputs on
+//! `master/inputs` for viewing. Each `q(k)` packet carries this process's
 //! session and the echo of the newest feedback PSPM accepted.
 
-use nalgebra::Vector3;
-use teleop_control::master::{HapticMaster, HapticParams};
-use teleop_control::watchdog::WatchdogParams;
+use teleop_control::master::HapticMaster;
 use teleop_drivers::traits::{HapticDevice, HapticReading};
 use teleop_roles::Nanos;
 use teleop_roles::session::{SESSION_ROWS, SessionEnergy, SessionLedger};
@@ -23,6 +22,7 @@ use teleop_roles::uav::master::{
 use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample, flags};
 
+use super::core_frames::CoreFrames;
 use super::{arr, v3};
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -99,8 +99,10 @@ pub struct MasterOutputs {
     pub up: Publisher<UpSample>,
     /// The state after each tick (`master/state`).
     pub state: Publisher<MasterState>,
-    /// The inputs of each tick (`master/inputs`).
+    /// The inputs of each tick (`master/inputs`, for viewing).
     pub inputs: Publisher<MasterInputs>,
+    /// Each tick's core inputs and outputs (`core/haptic_master`).
+    pub frames: CoreFrames<Master>,
 }
 
 /// The master loop over a haptic device `D`.
@@ -118,31 +120,21 @@ pub struct MasterLoop<D: HapticDevice> {
 }
 
 impl<D: HapticDevice> MasterLoop<D> {
-    /// The loop with the law `params`, an active `device`, the feedback
-    /// link `down`, and its publishers, its packets sent in this process's
-    /// `session`. The force is saturated at the smaller of the law's and
-    /// the device's limit.
-    #[allow(clippy::too_many_arguments)] // the loop's wiring, named once
+    /// The loop around `core` (built by
+    /// [`master_core`](teleop_sim::scenario::uav::teleop::master_core), as
+    /// the simulator's and replay's, started at `t0`), an active `device`,
+    /// the feedback link `down`, and its publishers, its packets sent in
+    /// this process's `session`.
     pub fn new(
-        params: HapticParams,
-        watchdog: WatchdogParams,
-        send_period: f64,
+        core: Master,
         device: D,
         down: LinkReceiver,
         out: MasterOutputs,
         t0: f64,
         session: u64,
-    ) -> Result<Self, teleop_control::ParamError> {
-        let force_limit = params.force_limit.min(device.limits().max_force);
-        Ok(Self {
-            core: Master::new(
-                params,
-                Vector3::zeros(),
-                watchdog,
-                Nanos::from_secs(send_period),
-                force_limit,
-                Nanos::from_secs(t0),
-            )?,
+    ) -> Self {
+        Self {
+            core,
             device,
             down,
             out,
@@ -152,7 +144,7 @@ impl<D: HapticDevice> MasterLoop<D> {
             received: [None; MASTER_MAX_PACKETS],
             write_errors: 0,
             sent: 0,
-        })
+        }
     }
 
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`) after `dt`
@@ -201,6 +193,7 @@ impl<D: HapticDevice> MasterLoop<D> {
         inputs.n_packets = n as u32;
         let _ = self.out.inputs.publish(now.0, inputs);
         let out = self.core.tick(now, &core_in);
+        self.out.frames.publish(now, &core_in, &out);
         if let Some(r) = out.echo.and_then(|i| self.received[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }

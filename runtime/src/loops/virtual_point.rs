@@ -14,12 +14,13 @@ use teleop_control::watchdog::LinkWatchdog;
 use teleop_roles::Nanos;
 use teleop_roles::session::SessionLedger;
 use teleop_roles::uav::virtual_environment::{MAX_UP, UavEstimate, UpPacket, VeState};
-use teleop_roles::uav::{VeInputs, VeSettings, VirtualEnvironment};
+use teleop_roles::uav::{VeInputs, VirtualEnvironment};
 use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{
     DownSample, Publisher, Subscriber, UavEstimateSample, VP_MAX_PACKETS, VpInputs, VpState, flags,
 };
 
+use super::core_frames::CoreFrames;
 use super::{arr, v3};
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -92,8 +93,10 @@ pub struct VpPorts {
     pub down_out: Publisher<DownSample>,
     /// The desired trajectory and the slave's state.
     pub state_out: Publisher<VpState>,
-    /// The inputs of each tick (`vp/inputs`).
+    /// The inputs of each tick (`vp/inputs`, for viewing).
     pub inputs_out: Publisher<VpInputs>,
+    /// Each tick's core inputs and outputs (`core/virtual_environment`).
+    pub frames: CoreFrames<VirtualEnvironment>,
 }
 
 /// The virtual-environment loop.
@@ -109,24 +112,28 @@ pub struct VpLoop {
 }
 
 impl VpLoop {
-    /// The loop starting at `t0` (seconds of `CLOCK_MONOTONIC`), its
-    /// packets sent in this process's `session`.
+    /// The loop around `core` (built by
+    /// [`ve_core`](teleop_sim::scenario::uav::teleop::ve_core), as the
+    /// simulator's and replay's) starting at `t0` (seconds of
+    /// `CLOCK_MONOTONIC`), held at its start if `start_held`, its packets
+    /// sent in this process's `session`.
     pub fn new(
-        s: &VeSettings,
+        core: VirtualEnvironment,
+        start_held: bool,
         ports: VpPorts,
         t0: f64,
         session: u64,
-    ) -> Result<Self, teleop_control::ParamError> {
-        Ok(Self {
-            core: VirtualEnvironment::new(s, Nanos::from_secs(t0))?,
+    ) -> Self {
+        Self {
+            core,
             ports,
             t0,
-            start_held: s.start_held,
+            start_held,
             session,
             echo: EchoSource::new(),
             received: [None; VP_MAX_PACKETS],
             sent: 0,
-        })
+        }
     }
 
     /// One tick at `t` (seconds of `CLOCK_MONOTONIC`).
@@ -175,6 +182,7 @@ impl VpLoop {
         inputs.n_packets = n as u32;
         let _ = self.ports.inputs_out.publish(now.0, inputs);
         let out = self.core.tick(now, &core_in);
+        self.ports.frames.publish(now, &core_in, &out);
         if let Some(r) = out.echo.and_then(|i| self.received[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
         }

@@ -62,7 +62,6 @@ pub struct WmrMasterPorts {
 pub struct WmrMasterLoop<D: HapticDevice> {
     device: D,
     core: WmrMasterCore,
-    started: Nanos,
     down: LinkReceiver,
     out: WmrMasterPorts,
     session: u64,
@@ -77,10 +76,9 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
     /// [`master_core`](teleop_sim::scenario::wmr::teleop::master_core), as
     /// the simulator's and replay's), an active `device`, the feedback
     /// link `down` and its publishers; its packets in this process's
-    /// `session`; `started`: the time `core` was built to start at.
+    /// `session`.
     pub fn new(
         core: WmrMasterCore,
-        started: Nanos,
         device: D,
         down: LinkReceiver,
         out: WmrMasterPorts,
@@ -89,7 +87,6 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
         Self {
             device,
             core,
-            started,
             down,
             out,
             session,
@@ -111,6 +108,8 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
             q: Vector2::new(r.position.x, r.position.y),
             q_dot: Vector2::new(r.velocity.x, r.velocity.y),
             reengage: r.buttons & REENGAGE_BUTTON != 0,
+            // The plant's amplifier let go (the stick's two axes).
+            released_at: r.released_at.map(|x| Vector2::new(x.x, x.y)),
         });
         take::<SlaveToMaster>(
             &mut self.down,
@@ -188,12 +187,6 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
     /// The counts so far.
     pub fn counts(&self) -> WmrMasterCounts {
         self.counts
-    }
-
-    /// The time the core was built to start at (replay builds its fresh
-    /// core the same).
-    pub fn started(&self) -> Nanos {
-        self.started
     }
 
     /// Ticks whose frame did not reach `core/wmr_master`.

@@ -50,7 +50,6 @@ pub struct WmrSlaveLoop<B: MobileBase, R: RangeFinder> {
     base: B,
     sonar: R,
     core: WmrSlaveCore,
-    started: Nanos,
     up: LinkReceiver,
     out: WmrSlavePorts,
     inertia: f64,
@@ -69,12 +68,10 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
     /// the simulator's and replay's) on an active `base` and `sonar`, the
     /// `q(k)` link `up` and its publishers; `inertia`: the robot's yaw
     /// inertia (its `½Iω²` is part of `V_ω` in (3.14); 0 for the kinematic
-    /// robot) \[kg m²\]; its packets in this process's `session`;
-    /// `started`: the time `core` was built to start at.
+    /// robot) \[kg m²\]; its packets in this process's `session`.
     #[allow(clippy::too_many_arguments)] // the loop's wiring, named once
     pub fn new(
         core: WmrSlaveCore,
-        started: Nanos,
         inertia: f64,
         base: B,
         sonar: R,
@@ -86,7 +83,6 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
             base,
             sonar,
             core,
-            started,
             up,
             out,
             inertia,
@@ -219,12 +215,6 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
     /// The counts so far.
     pub fn counts(&self) -> WmrSlaveCounts {
         self.counts
-    }
-
-    /// The time the core was built to start at (replay builds its fresh
-    /// core the same).
-    pub fn started(&self) -> Nanos {
-        self.started
     }
 
     /// Ticks whose frame did not reach `core/wmr_slave`.

@@ -1,15 +1,20 @@
 //! The recorder's side of the cores' records: every `core/ROLE` frame
 //! drained to the sink's `core/ROLE` channel, its sequence gaps counted
-//! (replay needs every tick).
+//! (replay needs every tick), and each core's start (from its frames) for
+//! the recording's `cores` record.
+
+use std::collections::BTreeMap;
 
 use teleop_topics::{CoreFrame, Node, OpenError, Subscriber, Topic};
 
+use super::core_starts::{CoreSource, CoreStart, CoreStarts};
 use super::mcap::McapError;
 use super::sink::{SinkChannel, TopicSink};
 
 /// The `core/ROLE` streams a recorder drains.
 pub struct CoreChannels {
     streams: Vec<(Subscriber<CoreFrame>, Option<SinkChannel>, &'static str)>,
+    starts: CoreStarts,
 }
 
 impl CoreChannels {
@@ -36,7 +41,13 @@ impl CoreChannels {
             };
             streams.push((sub, ch, t.name));
         }
-        Ok(Self { streams })
+        Ok(Self {
+            streams,
+            starts: CoreStarts {
+                source: CoreSource::Run,
+                roles: BTreeMap::new(),
+            },
+        })
     }
 
     /// Write every frame waiting to `sink`; the first error ends the file
@@ -44,8 +55,16 @@ impl CoreChannels {
     pub fn drain(&mut self, sink: Option<&mut TopicSink>) -> Result<(), McapError> {
         let mut sink = sink;
         let mut result = Ok(());
-        for (sub, ch, _) in &mut self.streams {
+        for (sub, ch, name) in &mut self.streams {
+            let role = name.trim_start_matches(super::sink::CORE_PREFIX);
             while let Ok(Some(f)) = sub.receive() {
+                let start = CoreStart::of_frame(&f);
+                match self.starts.roles.get_mut(role) {
+                    Some(s) => *s = start,
+                    None => {
+                        self.starts.roles.insert(role.to_owned(), start);
+                    }
+                }
                 if let (Some(s), Some(ch)) = (sink.as_deref_mut(), *ch)
                     && result.is_ok()
                 {
@@ -54,6 +73,12 @@ impl CoreChannels {
             }
         }
         result
+    }
+
+    /// How each core heard from was built (from its newest frame): the
+    /// recording's `cores` record.
+    pub fn starts(&self) -> &CoreStarts {
+        &self.starts
     }
 
     /// Each stream's sequence gaps (frames the recorder missed).

@@ -3,12 +3,16 @@
 //! replay` builds its fresh cores exactly as the run did. A simulated
 //! run's cores start at time zero from the scenario's config; a `teleop
 //! run`'s start at their loop's first tick on `CLOCK_MONOTONIC`, from the
-//! run's config, and its slave may start held (a slave process started
-//! into a running link awaits the operator's re-engage).
+//! run's config, a slave may start held (a slave process started into a
+//! running link awaits the operator's re-engage) and the haptic master's
+//! force limit is the smaller of the law's and its device's. Every core
+//! frame of `teleop run` carries its core's start ([`CoreStart::of_frame`]),
+//! so the recorder of any process writes the record.
 
 use std::collections::BTreeMap;
 
 use teleop_roles::Nanos;
+use teleop_topics::CoreFrame;
 
 /// The metadata record's name.
 pub const CORES_METADATA: &str = "cores";
@@ -32,19 +36,42 @@ impl CoreSource {
 }
 
 /// How one core was built to start.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CoreStart {
     /// The time it was built to start at.
     pub started: Nanos,
     /// It started held, awaiting re-engage.
     pub held_at_start: bool,
-    /// Ticks whose frame its loop could not publish (replay needs every
-    /// tick).
-    pub frames_lost: u64,
+    /// The force limit it was built with \[N\] (the haptic master's).
+    pub force_limit: Option<f64>,
+    /// Ticks whose frame the recording lacks (replay needs every tick):
+    /// frames its loop could not publish, and, where the recorder keeps
+    /// the frames without their sequence numbers, ones it missed.
+    pub frames_missing: u64,
+}
+
+impl CoreStart {
+    /// The start a core frame carries.
+    pub fn of_frame(f: &CoreFrame) -> Self {
+        Self {
+            started: Nanos(f.started_ns),
+            held_at_start: f.held_at_start != 0,
+            force_limit: (!f.force_limit.is_nan()).then_some(f.force_limit),
+            frames_missing: f.frames_lost,
+        }
+    }
+
+    /// Set in `f` (every frame a loop publishes carries it).
+    pub fn stamp(&self, f: &mut CoreFrame) {
+        f.started_ns = self.started.0;
+        f.held_at_start = u32::from(self.held_at_start);
+        f.force_limit = self.force_limit.unwrap_or(f64::NAN);
+        f.frames_lost = self.frames_missing;
+    }
 }
 
 /// The record: the source and each role's start.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CoreStarts {
     /// Who made the core channels.
     pub source: CoreSource,
@@ -54,13 +81,21 @@ pub struct CoreStarts {
 
 impl CoreStarts {
     /// The record's entries: `source`, and `ROLE.started_ns`,
-    /// `ROLE.held_at_start`, `ROLE.frames_lost` per role.
+    /// `ROLE.held_at_start`, `ROLE.frames_missing` per role, and
+    /// `ROLE.force_limit` for a core that has one (the float's shortest
+    /// round-trip form).
     pub fn to_metadata(&self) -> BTreeMap<String, String> {
         let mut m = BTreeMap::from([("source".to_owned(), self.source.name().to_owned())]);
         for (role, s) in &self.roles {
             m.insert(format!("{role}.started_ns"), s.started.0.to_string());
             m.insert(format!("{role}.held_at_start"), s.held_at_start.to_string());
-            m.insert(format!("{role}.frames_lost"), s.frames_lost.to_string());
+            m.insert(
+                format!("{role}.frames_missing"),
+                s.frames_missing.to_string(),
+            );
+            if let Some(f) = s.force_limit {
+                m.insert(format!("{role}.force_limit"), f.to_string());
+            }
         }
         m
     }
@@ -87,14 +122,19 @@ impl CoreStarts {
             let started = v.parse().map_err(|_| bad(key, v))?;
             let (k, held) = get("held_at_start")?;
             let held_at_start = held.parse().map_err(|_| bad(&k, held))?;
-            let (k, lost) = get("frames_lost")?;
-            let frames_lost = lost.parse().map_err(|_| bad(&k, lost))?;
+            let (k, lost) = get("frames_missing")?;
+            let frames_missing = lost.parse().map_err(|_| bad(&k, lost))?;
+            let force_limit = match get("force_limit") {
+                Ok((k, f)) => Some(f.parse().map_err(|_| bad(&k, f))?),
+                Err(_) => None,
+            };
             roles.insert(
                 role.to_owned(),
                 CoreStart {
                     started: Nanos(started),
                     held_at_start,
-                    frames_lost,
+                    force_limit,
+                    frames_missing,
                 },
             );
         }
@@ -115,17 +155,41 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_frame_carries_its_start() {
+        let s = CoreStart {
+            started: Nanos(5),
+            held_at_start: true,
+            force_limit: Some(3.5),
+            frames_missing: 2,
+        };
+        let mut f = CoreFrame::default();
+        assert_eq!(CoreStart::of_frame(&f).force_limit, None);
+        s.stamp(&mut f);
+        assert_eq!(CoreStart::of_frame(&f), s);
+    }
+
+    #[test]
     fn the_record_reads_back_and_names_a_bad_entry() {
         let s = CoreStarts {
             source: CoreSource::Run,
-            roles: BTreeMap::from([(
-                "wmr_slave".to_owned(),
-                CoreStart {
-                    started: Nanos(123_456_789_012),
-                    held_at_start: true,
-                    frames_lost: 0,
-                },
-            )]),
+            roles: BTreeMap::from([
+                (
+                    "wmr_slave".to_owned(),
+                    CoreStart {
+                        started: Nanos(123_456_789_012),
+                        held_at_start: true,
+                        force_limit: None,
+                        frames_missing: 0,
+                    },
+                ),
+                (
+                    "haptic_master".to_owned(),
+                    CoreStart {
+                        force_limit: Some(0.1 + 0.2),
+                        ..Default::default()
+                    },
+                ),
+            ]),
         };
         let mut m = s.to_metadata();
         assert_eq!(CoreStarts::from_metadata(&m), Ok(s));

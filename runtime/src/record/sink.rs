@@ -350,7 +350,8 @@ pub fn write_recording(
             let t_ns = frame
                 .get(..8)
                 .map_or(0, |b| u64::from_le_bytes(b.try_into().expect("8 bytes")));
-            file.write(ch, k as u32, t_ns, frame)?;
+            // Numbered from 1, as a loop's publisher numbers its frames.
+            file.write(ch, k as u32 + 1, t_ns, frame)?;
         }
     }
     file.finish()

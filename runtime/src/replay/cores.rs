@@ -8,10 +8,14 @@
 
 use std::path::Path;
 
+use nalgebra::Vector3;
 use teleop_roles::Core;
 use teleop_roles::uav::{Flight, Master, VirtualEnvironment};
 use teleop_roles::wmr::{WmrMasterCore, WmrSlaveCore};
-use teleop_sim::scenario::wmr::teleop::{master_core, slave_core};
+use teleop_sim::scenario::ScenarioError;
+use teleop_sim::scenario::uav::rig::FlightRig;
+use teleop_sim::scenario::uav::teleop::{master_core, ve_core};
+use teleop_sim::scenario::wmr::teleop::{master_core as wmr_master_core, slave_core};
 
 use super::sim::{Metadata, load};
 use crate::config::AnyRunConfig;
@@ -46,12 +50,6 @@ pub fn is_run_recording(meta: &Metadata) -> bool {
     starts(meta).is_ok_and(|s| s.source == CoreSource::Run)
 }
 
-/// Whether the file at `path` is a recording whose core channels `teleop
-/// run` made.
-pub fn is_run_file(path: &Path) -> bool {
-    load(path).is_ok_and(|(_, meta)| is_run_recording(&meta))
-}
-
 /// Replay every core channel of the `teleop run` recording at `path`.
 pub fn replay_run(path: &Path) -> Result<Vec<CoreReplay>, String> {
     let (recorded, meta) = load(path)?;
@@ -59,13 +57,38 @@ pub fn replay_run(path: &Path) -> Result<Vec<CoreReplay>, String> {
         .get("config")
         .and_then(|c| c.get("toml"))
         .ok_or_else(|| format!("{}: no `config.toml` metadata", path.display()))?;
+    if !is_run_recording(&meta) {
+        return Err(format!(
+            "{}: no `{CORES_METADATA}` record of `teleop run`: not a `teleop run --mcap` recording, or one made before the cores were recorded",
+            path.display()
+        ));
+    }
     let starts = starts(&meta).map_err(|e| format!("{}: {e}", path.display()))?;
+    // Replay needs every tick: a frame the recorder missed is a gap in
+    // its channel's sequence numbers (the loop's publisher numbers each).
+    for (topic, msgs) in recorded.iter().filter(|(t, _)| t.starts_with(CORE_PREFIX)) {
+        if let Some(first) = msgs.first().filter(|m| m.1 != 1) {
+            return Err(format!(
+                "{}: `{topic}` starts at frame #{}: its core's first ticks were not recorded, replay needs every tick",
+                path.display(),
+                first.1
+            ));
+        }
+        if let Some(w) = msgs.windows(2).find(|w| w[1].1 != w[0].1.wrapping_add(1)) {
+            return Err(format!(
+                "{}: `{topic}` has a gap after frame #{} (next #{}): replay needs every tick",
+                path.display(),
+                w[0].1,
+                w[1].1
+            ));
+        }
+    }
     let replays = replay_cores(
         config,
         &starts,
         recorded
             .iter()
-            .map(|(t, m)| (t.as_str(), m.iter().map(|(_, d)| d.as_slice()).collect())),
+            .map(|(t, m)| (t.as_str(), m.iter().map(|(_, _, d)| d.as_slice()).collect())),
     );
     if replays.is_empty() {
         return Err(format!(
@@ -120,30 +143,43 @@ fn replay_run_role(
     frames: Vec<&[u8]>,
 ) -> Result<u64, String> {
     let start = starts.of(role)?;
-    if start.frames_lost > 0 {
+    if start.frames_missing > 0 {
         return Err(format!(
-            "its loop could not publish {} ticks' frames; replay needs every tick",
-            start.frames_lost
+            "the recording lacks {} of its ticks' frames; replay needs every tick",
+            start.frames_missing
         ));
     }
-    let cfg = match AnyRunConfig::load(Some(config), None).map_err(|e| e.to_string())? {
-        AnyRunConfig::Wmr(c) => c,
-        AnyRunConfig::Uav(_) => {
-            return Err(
-                "a UAV run's loops record `master/inputs`, `vp/inputs` and `flight/inputs`, not core channels"
-                    .to_owned(),
-            );
+    let e = |e: ScenarioError| e.to_string();
+    let t0 = start.started;
+    match AnyRunConfig::load(Some(config), None).map_err(|e| e.to_string())? {
+        AnyRunConfig::Wmr(c) => {
+            let s = &c.scenario;
+            match role {
+                WmrMasterCore::ROLE => through(wmr_master_core(s, t0).map_err(e)?, frames),
+                WmrSlaveCore::ROLE => {
+                    through(slave_core(s, start.held_at_start, t0).map_err(e)?, frames)
+                }
+                other => Err(format!("no WMR core is called `{other}`")),
+            }
         }
-    };
-    let s = &cfg.scenario;
-    let e = |e: teleop_sim::scenario::ScenarioError| e.to_string();
-    match role {
-        WmrMasterCore::ROLE => through(master_core(s, start.started).map_err(e)?, frames),
-        WmrSlaveCore::ROLE => through(
-            slave_core(s, start.held_at_start, start.started).map_err(e)?,
-            frames,
-        ),
-        other => Err(format!("no WMR core is called `{other}`")),
+        AnyRunConfig::Uav(c) => {
+            let s = &c.scenario;
+            match role {
+                Master::ROLE => {
+                    let limit = start
+                        .force_limit
+                        .ok_or_else(|| format!("the `cores` record has no `{role}.force_limit`"))?;
+                    // The device starts at rest at its centre (as the loop).
+                    let core = master_core(s, Vector3::zeros(), limit, t0).map_err(e)?;
+                    through(core, frames)
+                }
+                VirtualEnvironment::ROLE => {
+                    through(ve_core(s, start.held_at_start, t0).map_err(e)?, frames)
+                }
+                Flight::ROLE => through(FlightRig::core(&s.flight(), t0).map_err(e)?, frames),
+                other => Err(format!("no UAV core is called `{other}`")),
+            }
+        }
     }
 }
 

@@ -35,8 +35,8 @@ pub struct SimReplay {
     pub cores: Vec<super::cores::CoreReplay>,
 }
 
-/// Each channel's messages in order: (log time, data).
-pub(crate) type Messages = BTreeMap<String, Vec<(u64, Vec<u8>)>>;
+/// Each channel's messages in order: (log time, sequence number, data).
+pub(crate) type Messages = BTreeMap<String, Vec<(u64, u32, Vec<u8>)>>;
 /// The metadata records by name.
 pub(crate) type Metadata = BTreeMap<String, BTreeMap<String, String>>;
 
@@ -53,9 +53,11 @@ pub(crate) fn load(path: &Path) -> Result<(Messages, Metadata), String> {
     }
     for m in ::mcap::MessageStream::new(&bytes).map_err(bad)? {
         let m = m.map_err(bad)?;
-        msgs.entry(m.channel.topic.clone())
-            .or_default()
-            .push((m.log_time, m.data.into_owned()));
+        msgs.entry(m.channel.topic.clone()).or_default().push((
+            m.log_time,
+            m.sequence,
+            m.data.into_owned(),
+        ));
     }
     Ok((msgs, meta))
 }
@@ -88,7 +90,7 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
     let info = teleop_sim::scenario::find(&name).map_err(|e| e.to_string())?;
     let tape = match (recorded.get(TAPE_TOPIC), info.replay) {
         (Some(msgs), Some(replay)) => {
-            let msgs: Vec<Vec<u8>> = msgs.iter().map(|(_, d)| d.clone()).collect();
+            let msgs: Vec<Vec<u8>> = msgs.iter().map(|(_, _, d)| d.clone()).collect();
             let empty = BTreeMap::new();
             let t = tape::read(meta.get(TAPE_METADATA).unwrap_or(&empty), &msgs)
                 .map_err(|e| format!("{}: {e}", path.display()))?;
@@ -133,8 +135,8 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
                 first_mismatch = Some((
                     topic.clone(),
                     i as u64,
-                    String::from_utf8_lossy(&a.1).into_owned(),
-                    String::from_utf8_lossy(&b.1).into_owned(),
+                    String::from_utf8_lossy(&a.2).into_owned(),
+                    String::from_utf8_lossy(&b.2).into_owned(),
                 ));
                 break 'all;
             }
@@ -149,7 +151,7 @@ pub fn replay(path: &Path) -> Result<SimReplay, String> {
         &super::cores::starts(&meta)?,
         recorded
             .iter()
-            .map(|(t, m)| (t.as_str(), m.iter().map(|(_, d)| d.as_slice()).collect())),
+            .map(|(t, m)| (t.as_str(), m.iter().map(|(_, _, d)| d.as_slice()).collect())),
     );
     Ok(SimReplay {
         cores,

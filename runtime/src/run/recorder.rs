@@ -30,6 +30,8 @@ use teleop_topics::{
 use super::silence::{Silence, StreamWatch, silent_after};
 use crate::executor::{Clock, MonotonicClock, Periodic};
 use crate::loops::v3;
+use crate::record::core_frames::CoreChannels;
+use crate::record::core_starts::CORES_METADATA;
 use crate::record::json::JsonMessage;
 use crate::record::run_trace::RunTrace;
 use crate::record::sink::TopicSink;
@@ -119,11 +121,21 @@ pub fn record(
     sink: Option<TopicSink>,
 ) -> Result<Recording, String> {
     let mut p = open(node).map_err(|e| format!("recorder: {e}"))?;
+    let mut sink = sink;
+    // Every tick of the three cores, for `teleop replay`.
+    let mut cores = CoreChannels::open(
+        node,
+        &[
+            &streams::CORE_HAPTIC_MASTER,
+            &streams::CORE_VIRTUAL_ENVIRONMENT,
+            &streams::CORE_FLIGHT,
+        ],
+        sink.as_mut(),
+    )?;
     let e0 = HapticMaster::new(cfg.master, Vector3::zeros())
         .map_err(|e| format!("recorder: master: {e}"))?
         .energy();
     // The trace, the 3-D view and what `teleop plot` reads, in the sink.
-    let mut sink = sink;
     let (run_trace, begin_error) = match sink
         .as_mut()
         .map(|s| RunTrace::begin(s, super::report::NAME, cfg))
@@ -172,13 +184,20 @@ pub fn record(
         let stopping = stop.load(Ordering::Relaxed);
         timer.wait_next();
         r.drain(&mut p);
+        r.drain_cores(&mut cores);
         r.row(timer.clock().now());
         if stopping {
             break;
         }
     }
     let missed_rows = timer.stats().missed;
-    let gaps = BTreeMap::from([
+    if let Some(s) = &mut r.sink
+        && !cores.starts().roles.is_empty()
+        && let Err(e) = s.metadata(CORES_METADATA, cores.starts().to_metadata())
+    {
+        r.mcap_error.get_or_insert(format!("recorder: {e}"));
+    }
+    let mut gaps = BTreeMap::from([
         (streams::HAPTIC_STATE.name, p.haptic.stats().gaps),
         (streams::MASTER_STATE.name, p.master.stats().gaps),
         (streams::MASTER_INPUTS.name, p.inputs.stats().gaps),
@@ -188,6 +207,7 @@ pub fn record(
         (streams::UAV_ESTIMATE.name, p.estimate.stats().gaps),
         (streams::FLIGHT_INPUTS.name, p.flight_inputs.stats().gaps),
     ]);
+    gaps.extend(cores.gaps());
     let stats = [
         p.haptic.stats(),
         p.master.stats(),
@@ -290,6 +310,16 @@ impl Recorder<'_> {
         if let (Some(s), Some(t)) = (&mut self.sink, &mut self.run_trace)
             && let Err(e) = t.write_row(s, t_ns, row, u, p)
         {
+            let msg = format!("recorder: {e}");
+            eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
+            self.mcap_error = Some(msg);
+        }
+    }
+
+    /// Every core frame waiting to the sink; an error is handled as in
+    /// [`Recorder::log`].
+    fn drain_cores(&mut self, cores: &mut CoreChannels) {
+        if let Err(e) = cores.drain(self.sink.as_mut()) {
             let msg = format!("recorder: {e}");
             eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
             self.mcap_error = Some(msg);

@@ -11,11 +11,17 @@ use teleop_topics::{Node, streams};
 use super::thread::RtLoop;
 use crate::config::RunConfig;
 use crate::link::{LinkReceiver, ReceiverCounts};
+use crate::loops::core_frames::CoreFrames;
 use crate::loops::flight::{FlightCounts, FlightLoop, FlightPorts};
 use crate::loops::master::{MasterCounts, MasterLoop, MasterOutputs};
 use crate::loops::plant::{PlantCounts, PlantLoop};
 use crate::loops::virtual_point::{VpCounts, VpLoop, VpPorts};
-use teleop_roles::uav::VeSettings;
+use crate::record::core_starts::CoreStart;
+use nalgebra::Vector3;
+use teleop_drivers::traits::HapticDevice as _;
+use teleop_roles::Nanos;
+use teleop_sim::scenario::uav::rig::FlightRig;
+use teleop_sim::scenario::uav::teleop::{master_core, ve_core};
 
 /// The name of the vehicle's body in the motion-capture frames.
 pub const UAV_BODY: &str = "uav";
@@ -129,10 +135,18 @@ pub fn master(
         let s = &cfg.scenario;
         let (device, down) =
             haptic_and_feedback(&cfg.rt.backends.haptic, node, SampleKind::Feedback, session)?;
-        MasterLoop::new(
-            s.master,
-            s.watchdog,
-            s.link.master_to_slave.send_period,
+        // The force is saturated at the smaller of the law's and the
+        // device's limit.
+        let force_limit = s.master.force_limit.min(device.limits().max_force);
+        let started = Nanos::from_secs(t0);
+        let core = master_core(s, Vector3::zeros(), force_limit, started).map_err(e("master"))?;
+        let start = CoreStart {
+            started,
+            force_limit: Some(force_limit),
+            ..Default::default()
+        };
+        Ok(MasterLoop::new(
+            core,
             device,
             down,
             MasterOutputs {
@@ -145,11 +159,15 @@ pub fn master(
                 inputs: node
                     .publisher(&streams::MASTER_INPUTS)
                     .map_err(e("master"))?,
+                frames: CoreFrames::new(
+                    node.publisher(&streams::CORE_HAPTIC_MASTER)
+                        .map_err(e("master"))?,
+                    start,
+                ),
             },
             t0,
             session,
-        )
-        .map_err(e("master"))
+        ))
     }
 }
 
@@ -197,6 +215,7 @@ pub fn virtual_point(
     session: u64,
 ) -> impl FnOnce(&Node, f64) -> Result<VpLoop, String> {
     move |node, t0| {
+        let started = Nanos::from_secs(t0);
         let ports = VpPorts {
             up: LinkReceiver::new(
                 node.subscriber(&streams::SLAVE_FROM_MASTER)
@@ -217,12 +236,18 @@ pub fn virtual_point(
             inputs_out: node
                 .publisher(&streams::VP_INPUTS)
                 .map_err(e("virtual point"))?,
+            frames: CoreFrames::new(
+                node.publisher(&streams::CORE_VIRTUAL_ENVIRONMENT)
+                    .map_err(e("virtual point"))?,
+                CoreStart {
+                    started,
+                    held_at_start: start_held,
+                    ..Default::default()
+                },
+            ),
         };
-        let settings = VeSettings {
-            start_held,
-            ..cfg.scenario.ve_settings()
-        };
-        VpLoop::new(&settings, ports, t0, session).map_err(e("virtual point"))
+        let core = ve_core(&cfg.scenario, start_held, started).map_err(e("virtual point"))?;
+        Ok(VpLoop::new(core, start_held, ports, t0, session))
     }
 }
 
@@ -271,9 +296,10 @@ pub fn flight(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<Flight, 
             .map_err(e("backends.mocap"))?;
         mocap.configure().map_err(e("motion capture"))?;
         mocap.activate().map_err(e("motion capture"))?;
-        FlightLoop::new(
-            s.backstepping,
-            s.estimator,
+        let started = Nanos::from_secs(t0);
+        let core = FlightRig::core(&s.flight(), started).map_err(e("flight"))?;
+        Ok(FlightLoop::new(
+            core,
             uav,
             mocap,
             UAV_BODY,
@@ -285,9 +311,15 @@ pub fn flight(cfg: Arc<RunConfig>) -> impl FnOnce(&Node, f64) -> Result<Flight, 
                 inputs_out: node
                     .publisher(&streams::FLIGHT_INPUTS)
                     .map_err(e("flight"))?,
+                frames: CoreFrames::new(
+                    node.publisher(&streams::CORE_FLIGHT).map_err(e("flight"))?,
+                    CoreStart {
+                        started,
+                        ..Default::default()
+                    },
+                ),
             },
             t0,
-        )
-        .map_err(e("flight"))
+        ))
     }
 }

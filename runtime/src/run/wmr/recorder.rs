@@ -24,6 +24,7 @@ use teleop_topics::{
 
 use super::books::WmrBooks;
 use crate::executor::{Clock, MonotonicClock, Periodic};
+use crate::record::core_starts::{CoreSource, CoreStart, CoreStarts};
 use teleop_roles::Nanos;
 
 /// Device steps kept to pair the master's books with (1 s at 1 kHz: the
@@ -59,6 +60,9 @@ pub struct WmrRecording {
     pub missed_rows: u64,
     /// The cores' frames, if kept (`--mcap`): master, slave.
     pub cores: Vec<CoreTape>,
+    /// How each core whose frames were kept was built (from its newest
+    /// frame).
+    pub starts: CoreStarts,
 }
 
 struct Ports {
@@ -66,7 +70,15 @@ struct Ports {
     master: Subscriber<WmrMasterBooks>,
     slave: Subscriber<WmrSlaveBooks>,
     diag: Subscriber<LoopDiag>,
-    cores: Vec<(Subscriber<CoreFrame>, CoreTape)>,
+    cores: Vec<(Subscriber<CoreFrame>, KeptTape)>,
+    starts: CoreStarts,
+}
+
+/// A core's frames as kept, and the first one's sequence number.
+struct KeptTape {
+    role: &'static str,
+    tape: CoreTape,
+    first_seq: Option<u64>,
 }
 
 /// A core's stream and its tape, opened only when the frames are kept.
@@ -74,11 +86,18 @@ fn core_stream(
     node: &Node,
     topic: &Topic<CoreFrame>,
     tape: CoreTape,
-) -> Result<(Subscriber<CoreFrame>, CoreTape), String> {
+) -> Result<(Subscriber<CoreFrame>, KeptTape), String> {
     let sub = node
         .subscriber(topic)
         .map_err(|err| format!("recorder: {err}"))?;
-    Ok((sub, tape))
+    Ok((
+        sub,
+        KeptTape {
+            role: tape.role,
+            tape,
+            first_seq: None,
+        },
+    ))
 }
 
 /// Record until `stop` is set, then drain once more; the trace's time
@@ -114,6 +133,10 @@ pub fn record(
         } else {
             Vec::new()
         },
+        starts: CoreStarts {
+            source: CoreSource::Run,
+            roles: BTreeMap::new(),
+        },
     };
     let clock = MonotonicClock::new();
     let period_ns = Nanos::from_secs(cfg.run.record_period).0.max(1);
@@ -146,8 +169,15 @@ pub fn record(
         (streams::WMR_SLAVE.name, p.slave.stats().gaps),
     ]);
     let topics = [streams::CORE_WMR_MASTER.name, streams::CORE_WMR_SLAVE.name];
-    for ((sub, _), name) in p.cores.iter().zip(topics) {
-        gaps.insert(name, sub.stats().gaps);
+    for ((sub, tape), name) in p.cores.iter().zip(topics) {
+        let missed = sub.stats().gaps;
+        gaps.insert(name, missed);
+        // The tape keeps no sequence numbers: what the recorder missed,
+        // before its first frame or between two, is said in the record.
+        if let Some(s) = p.starts.roles.get_mut(tape.role) {
+            let before = tape.first_seq.map_or(0, |q| q.saturating_sub(1));
+            s.frames_missing += missed + before;
+        }
     }
     Ok(WmrRecording {
         origin_ns,
@@ -160,7 +190,8 @@ pub fn record(
         gaps,
         rows: r.rows,
         missed_rows: timer.stats().missed,
-        cores: p.cores.into_iter().map(|(_, t)| t).collect(),
+        cores: p.cores.into_iter().map(|(_, k)| k.tape).collect(),
+        starts: p.starts,
     })
 }
 
@@ -213,9 +244,13 @@ impl Recorder<'_> {
         while let Ok(Some(d)) = p.diag.receive() {
             self.diag.insert(d.name.as_str().to_owned(), d);
         }
-        for (sub, tape) in &mut p.cores {
+        for (sub, kept) in &mut p.cores {
             while let Ok(Some(f)) = sub.receive() {
-                tape.frames.push(f.frame().to_vec());
+                kept.tape.frames.push(f.frame().to_vec());
+                kept.first_seq.get_or_insert(f.header.seq);
+                p.starts
+                    .roles
+                    .insert(kept.role.to_owned(), CoreStart::of_frame(&f));
             }
         }
     }

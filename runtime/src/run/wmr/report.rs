@@ -6,15 +6,13 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use teleop_roles::Core;
-use teleop_roles::wmr::{WmrMasterCore, WmrSlaveCore};
 use teleop_sim::scenario::Outcome;
 use teleop_sim::scenario::wmr::teleop::{Books, checks, figures};
 use teleop_sim::summary::{PacketCounts, Summary};
 
+use super::recorder::WmrRecording;
 use super::run::WmrRunResult;
 use crate::config::WmrRunConfig;
-use crate::record::core_starts::{CoreSource, CoreStart, CoreStarts};
 use crate::record::mcap::McapError;
 use crate::record::sink::write_recording;
 use crate::run::report::{deadline_table, diag_table, refusals};
@@ -85,6 +83,7 @@ pub fn outcome(cfg: &WmrRunConfig, r: &WmrRunResult) -> Option<Outcome> {
             },
         );
         summary.figure("rt_master_bad_readings", ma.counts.bad_readings as f64);
+        summary.figure("rt_master_releases", ma.releases as f64);
         summary.figure("rt_slave_bad_odometry", sv.counts.bad_readings as f64);
         summary.figure("rt_slave_sonar_readings", sv.counts.sonar_readings as f64);
         summary.figure("rt_slave_sonar_errors", sv.counts.sonar_errors as f64);
@@ -176,39 +175,13 @@ pub fn write(
 
 /// Write the run's recording to `path` (`--mcap`): the trace with the
 /// WMR's 3-D scene, the summary and figures, the config, and each core's
-/// frames with how the loops built their cores (the `cores` record), for
-/// `teleop replay`. A core whose loop ran in another process has frames
-/// but no start here; its replay says so.
+/// frames with how the loops built their cores (the `cores` record, from
+/// the frames), for `teleop replay`.
 pub fn write_mcap(
     path: &Path,
     cfg: &WmrRunConfig,
-    r: &WmrRunResult,
+    rec: &WmrRecording,
     o: &Outcome,
 ) -> Result<u64, McapError> {
-    let mut roles = std::collections::BTreeMap::new();
-    if let Some(m) = &r.master {
-        roles.insert(
-            WmrMasterCore::ROLE.to_owned(),
-            CoreStart {
-                started: m.started,
-                held_at_start: false,
-                frames_lost: m.frames_lost,
-            },
-        );
-    }
-    if let Some(sl) = &r.slave {
-        roles.insert(
-            WmrSlaveCore::ROLE.to_owned(),
-            CoreStart {
-                started: sl.started,
-                held_at_start: r.slave_held_at_start,
-                frames_lost: sl.frames_lost,
-            },
-        );
-    }
-    let starts = CoreStarts {
-        source: CoreSource::Run,
-        roles,
-    };
-    write_recording(path, &cfg.name, cfg.rt.rt.seed, &cfg.merged, o, &starts)
+    write_recording(path, &cfg.name, cfg.rt.rt.seed, &cfg.merged, o, &rec.starts)
 }

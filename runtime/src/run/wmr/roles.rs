@@ -18,6 +18,7 @@ use crate::loops::core_frames::CoreFrames;
 use crate::loops::wmr_master::{WmrMasterCounts, WmrMasterLoop, WmrMasterPorts};
 use crate::loops::wmr_plant::{WmrPlantCounts, WmrPlantLoop};
 use crate::loops::wmr_slave::{WmrSlaveCounts, WmrSlaveLoop, WmrSlavePorts};
+use crate::record::core_starts::CoreStart;
 use crate::run::thread::RtLoop;
 
 fn e<E: core::fmt::Display>(what: &'static str) -> impl Fn(E) -> String {
@@ -60,8 +61,8 @@ pub struct WmrMasterSummary {
     pub accepted: u64,
     /// Refused.
     pub rejected: u64,
-    /// The time its core was built to start at.
-    pub started: Nanos,
+    /// Stretches of zero force booked as such (the amplifier let go).
+    pub releases: u64,
     /// Ticks whose frame did not reach `core/wmr_master`.
     pub frames_lost: u64,
 }
@@ -81,7 +82,7 @@ impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
             link: self.link(),
             accepted: c.accepted,
             rejected: c.rejected,
-            started: self.started(),
+            releases: c.releases,
             frames_lost: self.frames_lost(),
         }
     }
@@ -100,6 +101,7 @@ pub fn master(
             SampleKind::WmrSetPoint,
             session,
         )?;
+        let started = Nanos::from_secs(t0);
         let ports = WmrMasterPorts {
             up: node
                 .publisher(&streams::WMR_TO_SLAVE)
@@ -108,13 +110,14 @@ pub fn master(
             frames: CoreFrames::new(
                 node.publisher(&streams::CORE_WMR_MASTER)
                     .map_err(e("master"))?,
+                CoreStart {
+                    started,
+                    ..Default::default()
+                },
             ),
         };
-        let started = Nanos::from_secs(t0);
         let core = master_core(s, started).map_err(e("master"))?;
-        Ok(WmrMasterLoop::new(
-            core, started, device, down, ports, session,
-        ))
+        Ok(WmrMasterLoop::new(core, device, down, ports, session))
     }
 }
 
@@ -129,8 +132,6 @@ pub struct WmrSlaveSummary {
     pub accepted: u64,
     /// Refused.
     pub rejected: u64,
-    /// The time its core was built to start at.
-    pub started: Nanos,
     /// Ticks whose frame did not reach `core/wmr_slave`.
     pub frames_lost: u64,
 }
@@ -150,7 +151,6 @@ impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
             link: self.link(),
             accepted: c.accepted,
             rejected: c.rejected,
-            started: self.started(),
             frames_lost: self.frames_lost(),
         }
     }
@@ -187,6 +187,7 @@ pub fn slave(
             SampleKind::WmrSetPoint,
             session,
         );
+        let started = Nanos::from_secs(t0);
         let ports = WmrSlavePorts {
             down: node
                 .publisher(&streams::WMR_TO_MASTER)
@@ -195,9 +196,13 @@ pub fn slave(
             frames: CoreFrames::new(
                 node.publisher(&streams::CORE_WMR_SLAVE)
                     .map_err(e("slave"))?,
+                CoreStart {
+                    started,
+                    held_at_start: held,
+                    ..Default::default()
+                },
             ),
         };
-        let started = Nanos::from_secs(t0);
         let core = slave_core(s, held, started).map_err(e("slave"))?;
         // The robot's `½Iω²` is part of `V_ω` in (3.14), for the dynamic
         // robot only.
@@ -207,7 +212,7 @@ pub fn slave(
             0.0
         };
         Ok(WmrSlaveLoop::new(
-            core, started, inertia, base, sonar, up, ports, session,
+            core, inertia, base, sonar, up, ports, session,
         ))
     }
 }

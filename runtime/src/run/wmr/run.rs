@@ -48,9 +48,6 @@ pub struct WmrRunResult {
     pub link: Option<LinkSummary>,
     /// This process's session id.
     pub session: u64,
-    /// Whether the slave started held, awaiting re-engage (its core was
-    /// built so; replay builds its fresh core the same).
-    pub slave_held_at_start: bool,
     /// Dead nodes cleaned when the loops' nodes were created.
     pub cleaned_dead_nodes: u64,
     /// Stopped by SIGINT/SIGTERM.
@@ -109,7 +106,6 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
             )
         })
         .transpose()?;
-    let slave_held_at_start = crate::run::slave_starts_held(role, opts.start_at);
     let slave = role
         .runs(Role::Slave)
         .then(|| {
@@ -118,7 +114,11 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
                 &th.slave,
                 lp.slave,
                 0,
-                roles::slave(cfg.clone(), slave_held_at_start, session),
+                roles::slave(
+                    cfg.clone(),
+                    crate::run::slave_starts_held(role, opts.start_at),
+                    session,
+                ),
             )
         })
         .transpose()?;
@@ -159,7 +159,6 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
         recording,
         link,
         session,
-        slave_held_at_start,
         cleaned_dead_nodes: cleaned,
         interrupted,
         duration,

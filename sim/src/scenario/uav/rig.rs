@@ -67,7 +67,7 @@ impl FlightRig {
         let wind = Wind::new(cfg.wind, Rng::fork(seed, "wind")).map_err(|e| invalid("wind", e))?;
         let mocap =
             Mocap::new(cfg.mocap, Rng::fork(seed, "mocap")).map_err(|e| invalid("mocap", e))?;
-        let flight = Self::core(cfg)?;
+        let flight = Self::core(cfg, Nanos::ZERO)?;
         let command = Command {
             thrust: cfg.backstepping.hover_thrust(),
             rates: Vector3::zeros(),
@@ -86,10 +86,11 @@ impl FlightRig {
         })
     }
 
-    /// The flight core of `cfg` at its start.
-    pub fn core(cfg: &FlightConfig) -> Result<Flight, ScenarioError> {
-        Flight::new(cfg.backstepping, cfg.estimator, Nanos::ZERO)
-            .map_err(|e| invalid("backstepping", e))
+    /// The flight core of `cfg` whose first tick is at `t0`: the one
+    /// construction the simulator, the runtime's flight loop and `teleop
+    /// replay` use.
+    pub fn core(cfg: &FlightConfig, t0: Nanos) -> Result<Flight, ScenarioError> {
+        Flight::new(cfg.backstepping, cfg.estimator, t0).map_err(|e| invalid("backstepping", e))
     }
 
     /// Record every tick of the flight core from now on

@@ -299,7 +299,8 @@ pub(super) fn run(
     let start = Vector3::from(cfg.start);
     let mut phantom = Phantom::new(cfg.phantom).map_err(|e| invalid("phantom", e))?;
     let q0 = phantom.q();
-    let (mut master, mut ve) = build_cores(&cfg, q0)?;
+    let mut master = master_core(&cfg, q0, cfg.master.force_limit, Nanos::ZERO)?;
+    let mut ve = ve_core(&cfg, false, Nanos::ZERO)?;
     let mut tapes = cfg.run.record_cores.then(|| {
         (
             CoreTape::of::<Master>(),
@@ -571,36 +572,59 @@ pub struct Tally {
     pub slave_to_master: PacketCounts,
 }
 
-/// The master and virtual-environment cores of a run at its start, the
-/// device at `q0`.
-fn build_cores(
+/// The haptic master core of a run of `cfg` whose first tick is at `t0`:
+/// the device at `q0` (ȳ(0) = q(0), Algorithm 1 step 1), its force
+/// saturated at `force_limit` (the simulator's the law's own; the
+/// runtime's the smaller of the law's and the device's). The one
+/// construction the simulator, the runtime's master loop and `teleop
+/// replay` use.
+pub fn master_core(
     cfg: &Config,
     q0: Vector3<f64>,
-) -> Result<(Master, VirtualEnvironment), ScenarioError> {
-    let master = Master::new(
+    force_limit: f64,
+    t0: Nanos,
+) -> Result<Master, ScenarioError> {
+    Master::new(
         cfg.master,
         q0,
         cfg.watchdog,
         Nanos::from_secs(cfg.link.master_to_slave.send_period),
-        cfg.master.force_limit,
-        Nanos::ZERO,
+        force_limit,
+        t0,
     )
-    .map_err(|e| invalid("master", e))?;
-    let ve = VirtualEnvironment::new(&cfg.ve_settings(), Nanos::ZERO)
-        .map_err(|e| invalid("virtual_point", e))?;
-    Ok((master, ve))
+    .map_err(|e| invalid("master", e))
 }
 
-/// Fresh master, virtual-environment and flight cores for the run whose
-/// whole configuration is `config` (a recording's), as [`run`] builds
-/// them: what a replay of the run's core recordings feeds.
+/// The virtual-environment core of a run of `cfg` whose first tick is at
+/// `t0`; `start_held`: it waits for the operator's re-engage before it
+/// moves (a slave process started into a running link). The one
+/// construction the simulator, the runtime's virtual-point loop and
+/// `teleop replay` use.
+pub fn ve_core(
+    cfg: &Config,
+    start_held: bool,
+    t0: Nanos,
+) -> Result<VirtualEnvironment, ScenarioError> {
+    let s = VeSettings {
+        start_held,
+        ..cfg.ve_settings()
+    };
+    VirtualEnvironment::new(&s, t0).map_err(|e| invalid("virtual_point", e))
+}
+
+/// Fresh master, virtual-environment and flight cores for the simulated
+/// run whose whole configuration is `config` (a recording's), as [`run`]
+/// builds them: what a replay of the run's core recordings feeds.
 pub fn cores(config: &str) -> Result<(Master, VirtualEnvironment, Flight), ScenarioError> {
     let cfg = load_config(config, None)?;
     let q0 = Phantom::new(cfg.phantom)
         .map_err(|e| invalid("phantom", e))?
         .q();
-    let (m, v) = build_cores(&cfg, q0)?;
-    Ok((m, v, FlightRig::core(&cfg.flight())?))
+    Ok((
+        master_core(&cfg, q0, cfg.master.force_limit, Nanos::ZERO)?,
+        ve_core(&cfg, false, Nanos::ZERO)?,
+        FlightRig::core(&cfg.flight(), Nanos::ZERO)?,
+    ))
 }
 
 /// Load the scenario's `default` TOML with the user's `overrides` merged

@@ -585,6 +585,8 @@ pub(super) fn run(
                 q,
                 q_dot: qd,
                 reengage: false,
+                // The joystick model always pushes what it was told.
+                released_at: None,
             };
             let inputs = WmrMasterInputs {
                 reading: Some(reading),
