@@ -10,7 +10,9 @@
 //! observable) leaves the books assuming the force held through the
 //! stall, and the same check fails on that leak. Nothing here asserts a
 //! duration of the host: the stall is a sleep the loop counts as missed
-//! periods, and the checks are on what the run booked.
+//! periods, and the checks are on what the run booked. The WMR run
+//! (`wmr_fig5_6_eight_short`) is held to the same: a stalled master and
+//! a stalled plant, booked, and the same stalls with a silent amplifier.
 
 mod common;
 
@@ -24,14 +26,27 @@ use common::{check, json, output_text, teleop};
 /// 2 s). 60 periods at 1 kHz: 24 times the amplifier's hold.
 const STALL: &str = "[faults]\nstall = [{ loop = \"master\", at = 3.0, ms = 60.0 }]\n";
 
+/// The WMR stalls: the master's thread sleeps 60 ms 3 s into the drive
+/// (the operator is pushing the stick forward along the eight), the
+/// plant's 80 ms at 4 s (the master's readings go stale after the rt
+/// default's 20 ms and are refused: zero force, the law's safe state).
+const WMR_STALLS: &str = "[faults]\nstall = [{ loop = \"master\", at = 3.0, ms = 60.0 }, \
+                          { loop = \"plant\", at = 4.0, ms = 80.0 }]\n";
+
 /// Runs 5 s of the default scenario with `faults`; the report directory,
 /// the exit status's code and the log.
 fn run(name: &str, faults: &str) -> (PathBuf, Option<i32>, String) {
+    run_scenario("uav_teleop", name, faults)
+}
+
+/// Runs 5 s of `scenario` with `faults`, as [`run`].
+fn run_scenario(scenario: &str, name: &str, faults: &str) -> (PathBuf, Option<i32>, String) {
     let dir = common::scratch("stall", name);
     let cfg = dir.join("run.toml");
     std::fs::write(&cfg, faults).unwrap();
     let out = Command::new(teleop())
-        .args(["run", "--duration", "5s", "--namespace"])
+        .args(["run", "--scenario", scenario])
+        .args(["--duration", "5s", "--namespace"])
         .arg(format!("teleop-stall-{}-{name}", std::process::id()))
         .arg("--config")
         .arg(&cfg)
@@ -103,6 +118,68 @@ fn with_a_silent_amplifier_the_same_stall_fails_the_storage_check() {
     assert_eq!(figure(&summary, "master_device_releases"), 0.0);
     println!(
         "master stall, silent amplifier: storage margin {} J (bound {})",
+        storage["value"], storage["bound"]
+    );
+}
+
+/// The WMR stalls happened as injected: the master missed its periods,
+/// the plant's amplifier let go of the stale force, and the master
+/// refused the plant's stale readings. Returns the report's summary.
+fn wmr_stalled(out: &Path, log: &str) -> serde_json::Value {
+    let summary = json(&out.join("summary.json"));
+    // 60 ms without a master tick: 55 plant steps without force at least
+    // (the hold takes 2.5 of them); 80 ms without a plant sample: the
+    // readings older than 20 ms refused, 55 of them at least.
+    let stale = figure(&summary, "rt_plant_stale_force_ticks");
+    let refused = figure(&summary, "rt_master_bad_readings");
+    assert!(stale >= 55.0, "stale force ticks {stale}\n{log}");
+    assert!(refused >= 55.0, "refused readings {refused}\n{log}");
+    summary
+}
+
+/// The same through the WMR master (its law (3.6)-(3.9), one PSPM per
+/// axis): its books take the amplifier's release (`WmrMaster::release`),
+/// so the per-interval storage check (the inequality of Th. 3.1 i, the rt
+/// tolerance) holds through both stalls (measured: no shortfall at all).
+/// The 130 s route is not driven in 5 s, so the run exits 1 on its route
+/// checks; only the energy checks are read.
+#[test]
+fn a_stalled_wmr_master_and_plant_are_booked_and_the_storage_inequality_holds() {
+    let (out, code, log) = run_scenario("wmr_fig5_6_eight_short", "wmr-booked", WMR_STALLS);
+    assert!(matches!(code, Some(0 | 1)), "{log}");
+    let summary = wmr_stalled(&out, &log);
+    common::passed(
+        &summary,
+        &[
+            "port1_margin_J",
+            "port2_margin_J",
+            "storage_margin_J",
+            "pspm_deficit_J",
+        ],
+        &log,
+    );
+    let releases = figure(&summary, "rt_master_releases");
+    assert!(releases >= 1.0, "no release booked\n{log}");
+    println!(
+        "wmr stalls booked: {releases} releases, storage margin {} J",
+        check(&summary, "storage_margin_J")["value"]
+    );
+}
+
+/// The counterpart: the amplifier does not say where it let go, the WMR
+/// master's books keep the last force through the stalls, and the same
+/// check fails (measured: -1.9 mJ against -3e-4 J).
+#[test]
+fn with_a_silent_amplifier_the_same_wmr_stalls_fail_the_storage_check() {
+    let faults = format!("{WMR_STALLS}silent_amplifier = true\n");
+    let (out, code, log) = run_scenario("wmr_fig5_6_eight_short", "wmr-silent", &faults);
+    assert_eq!(code, Some(1), "a failing check exits 1\n{log}");
+    let summary = wmr_stalled(&out, &log);
+    let storage = check(&summary, "storage_margin_J");
+    assert_eq!(storage["passed"], false, "{storage}\n{log}");
+    assert_eq!(figure(&summary, "rt_master_releases"), 0.0);
+    println!(
+        "wmr stalls, silent amplifier: storage margin {} J (bound {})",
         storage["value"], storage["bound"]
     );
 }

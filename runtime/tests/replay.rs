@@ -184,23 +184,7 @@ fn a_wmr_run_replays_through_fresh_cores_and_an_altered_tick_differs() {
     // `now` and the reading's tag); slave tick 700: the odometry's ν (the
     // same place in its frame).
     for (role, tick) in [("wmr_master", 1500), ("wmr_slave", 700)] {
-        let altered = dir.join(format!("altered-{role}.mcap"));
-        let topic = format!("core/{role}");
-        rewrite_bytes(&file, &altered, |t, i, data| {
-            let mut d = data.to_vec();
-            if t == topic && i == tick {
-                d[8 + 1 + 6] ^= 0x10;
-            }
-            Some(d)
-        });
-        let bad = replay(&altered);
-        let log = text(&bad);
-        assert_eq!(bad.status.code(), Some(1), "{log}");
-        assert!(
-            log.contains(&format!("core `{role}` differs: tick #{tick} ")),
-            "{log}"
-        );
-        assert_eq!(log.matches("differs").count(), 1, "only {role}: {log}");
+        only_this_core_differs(&file, &dir.join("altered.mcap"), role, tick, 8 + 1);
     }
     let held = dir.join("held.mcap");
     rewrite_with_metadata(
@@ -218,6 +202,29 @@ fn a_wmr_run_replays_through_fresh_cores_and_an_altered_tick_differs() {
     assert_eq!(bad.status.code(), Some(1), "{log}");
     assert!(log.contains("core `wmr_slave` differs"), "{log}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Flips byte 6 of the float at `at` in `core/ROLE` frame `tick` of
+/// `file` (a change of a few per cent), writes the result to `altered`
+/// and asserts that its replay exits 1 naming that core at that tick, and
+/// no other core.
+fn only_this_core_differs(file: &Path, altered: &Path, role: &str, tick: usize, at: usize) {
+    let topic = format!("core/{role}");
+    rewrite_bytes(file, altered, |t, i, data| {
+        let mut d = data.to_vec();
+        if t == topic && i == tick {
+            d[at + 6] ^= 0x10;
+        }
+        Some(d)
+    });
+    let r = replay(altered);
+    let said = text(&r);
+    assert_eq!(r.status.code(), Some(1), "{role}: {said}");
+    assert!(
+        said.contains(&format!("core `{role}` differs: tick #{tick} ")),
+        "{role} #{tick}: {said}"
+    );
+    assert_eq!(said.matches("differs").count(), 1, "only {role}: {said}");
 }
 
 /// The `N` of `core `ROLE`: N ticks identical through a fresh core`.
@@ -298,22 +305,7 @@ fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
     for (role, from, pick, at) in cases {
         let topic = format!("core/{role}");
         let tick = first_frame(&file, &topic, from, pick);
-        let altered = dir.join("altered.mcap");
-        rewrite_bytes(&file, &altered, |t, i, data| {
-            let mut d = data.to_vec();
-            if t == topic && i == tick {
-                d[at + 6] ^= 0x10;
-            }
-            Some(d)
-        });
-        let r = replay(&altered);
-        let said = text(&r);
-        assert_eq!(r.status.code(), Some(1), "{role}: {said}");
-        assert!(
-            said.contains(&format!("core `{role}` differs: tick #{tick} ")),
-            "{role} #{tick}: {said}"
-        );
-        assert_eq!(said.matches("differs").count(), 1, "only {role}: {said}");
+        only_this_core_differs(&file, &dir.join("altered.mcap"), role, tick, at);
     }
 
     // A frame the recorder missed: exit 2 naming the gap.

@@ -13,18 +13,6 @@ use super::{ConfigError, RT_DEFAULT, RtPart, RunConfig, parse, period, split, ty
 /// names one: the UAV teleoperation of Fig. 5.18.
 pub const DEFAULT_SCENARIO: &str = "uav_teleop";
 
-/// What a WMR run changes in the rt defaults (under the scenario's file
-/// and the user's). The simulated device's readings may be up to 50 ms
-/// old before the master calls them stale (the UAV's 20 ms): the WMR
-/// master's law books a held force and no release, so a reading refused
-/// in a host stall (zero force for that tick, the law's books broken) is
-/// energy its books miss (seen: −12 mJ of storage margin in 130 s, 19
-/// refused readings in 30 ms stalls of this 2-core host); 50 ms is the
-/// plant amplifier's hold
-/// ([`WMR_AMPLIFIER_HOLD`](crate::loops::wmr_plant::WMR_AMPLIFIER_HOLD)),
-/// so a stale reading and a dropped force come together.
-pub const WMR_RT_DEFAULT: &str = "[backends.haptic]\nkind = \"sim\"\ntimeout = 0.05\n";
-
 /// A whole WMR run's configuration.
 #[derive(Debug, Clone)]
 pub struct WmrRunConfig {
@@ -149,8 +137,7 @@ impl WmrRunConfig {
     /// The WMR scenario `info` with the rt defaults and `user` merged over
     /// it, checked.
     pub fn load(info: &ScenarioInfo, user: Option<&str>) -> Result<Self, ConfigError> {
-        let base = format!("{}\n{WMR_RT_DEFAULT}", info.default_config);
-        let (rt, table, merged) = split(&base, user)?;
+        let (rt, table, merged) = split(&info.default_config, user)?;
         let mut scenario: WmrScenario = typed(table)?;
         scenario.run.validate()?;
         // The rt books pair samples of three processes' clocks: the same

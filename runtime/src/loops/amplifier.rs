@@ -27,6 +27,7 @@ pub struct Amplifier {
     taken_at: f64,
     zero_since: Option<(f64, Vector3<f64>)>,
     stale_steps: u64,
+    silent: bool,
 }
 
 impl Amplifier {
@@ -39,12 +40,16 @@ impl Amplifier {
             taken_at: f64::NEG_INFINITY,
             zero_since: None,
             stale_steps: 0,
+            silent: false,
         }
     }
 
-    /// The same amplifier holding each command `hold` seconds.
-    pub fn with_hold(mut self, hold: f64) -> Self {
-        self.hold = hold;
+    /// Fault injection (`[faults] silent_amplifier`): the same amplifier,
+    /// but it does not say where it stopped pushing (as a real amplifier's
+    /// watchdog does not), so [`reported_zero`](Self::reported_zero) is
+    /// always "pushing".
+    pub fn with_silent(mut self, silent: bool) -> Self {
+        self.silent = silent;
         self
     }
 
@@ -79,6 +84,19 @@ impl Amplifier {
     /// (`None` while it applies a force).
     pub fn zero_since(&self) -> Option<(f64, Vector3<f64>)> {
         self.zero_since
+    }
+
+    /// What `haptic/state` says of it: `(zero_force_since_ns,
+    /// zero_force_position)`, `(0, 0)` while it pushes (or if it is
+    /// [silent](Self::with_silent)); the time is at least 1 ns otherwise.
+    pub fn reported_zero(&self) -> (u64, [f64; 3]) {
+        match self.zero_since {
+            Some((since, at)) if !self.silent => (
+                teleop_roles::Nanos::from_secs(since).0.max(1),
+                [at.x, at.y, at.z],
+            ),
+            _ => (0, [0.0; 3]),
+        }
     }
 
     /// The sequence number of the newest command taken.

@@ -93,7 +93,6 @@ pub struct PlantLoop {
     /// The time the physics has been integrated to \[s\].
     world_t: f64,
     amplifier: Amplifier,
-    silent_amplifier: bool,
     thrust: f64,
     rates: Vector3<f64>,
     estop: bool,
@@ -144,7 +143,6 @@ impl PlantLoop {
             dt: cfg.loops.master,
             world_t: t0 - cfg.loops.master,
             amplifier: Amplifier::new(cfg.loops.master),
-            silent_amplifier: false,
             thrust: hover,
             rates: Vector3::zeros(),
             estop: false,
@@ -280,10 +278,7 @@ impl PlantLoop {
         // The scripted operator presses the device's first button to
         // re-engage (`[link_cut]`, `[reengage]`), as in the simulator.
         let buttons = u32::from(self.presses.pressed(rel));
-        let (zero_since_ns, zero_at) = match self.amplifier.zero_since() {
-            Some((since, at)) if !self.silent_amplifier => (Nanos::from_secs(since).0.max(1), at),
-            _ => (0, Vector3::zeros()),
-        };
+        let (zero_force_since_ns, zero_force_position) = self.amplifier.reported_zero();
         let _ = self.haptic_out.publish(
             t_ns,
             HapticState {
@@ -294,8 +289,8 @@ impl PlantLoop {
                 min_port_energy: self.min_port_energy,
                 device_energy: self.phantom.kinetic_energy() + self.phantom.stop_energy(),
                 applied_force_seq: self.amplifier.seq(),
-                zero_force_since_ns: zero_since_ns,
-                zero_force_position: arr(&zero_at),
+                zero_force_since_ns,
+                zero_force_position,
                 buttons,
                 ..Default::default()
             },
@@ -336,7 +331,7 @@ impl PlantLoop {
     /// Fault injection (`[faults] silent_amplifier`): the amplifier does
     /// not say where it stopped pushing.
     pub fn with_silent_amplifier(mut self, silent: bool) -> Self {
-        self.silent_amplifier = silent;
+        self.amplifier = self.amplifier.with_silent(silent);
         self
     }
 

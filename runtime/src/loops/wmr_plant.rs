@@ -39,16 +39,6 @@ use teleop_roles::Nanos;
 /// slave periods, ten times the slave's own odometry timeout.
 pub const COMMAND_TIMEOUT: f64 = 0.1;
 
-/// How long the WMR device's amplifier holds a force command no newer
-/// one renews \[s\]. The WMR master's law books a held force over the
-/// whole interval to its next tick and, unlike the UAV's
-/// `HapticMaster::release`, books no release: a force dropped earlier is
-/// energy its books invent (seen: −1.2 mJ of storage margin over 8 s on
-/// this host with the UAV's 2.5-period hold). 50 ms covers the worst
-/// stall seen here with three builds sharing the two cores (30 ms) and
-/// bounds how long a hung servo pushes on the hand.
-pub const WMR_AMPLIFIER_HOLD: f64 = 0.05;
-
 /// What the WMR plant counted (its safe reactions to bad or missing input).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct WmrPlantCounts {
@@ -158,7 +148,7 @@ impl WmrPlantLoop {
             robot_every: (dts / dt).round().max(1.0) as u64,
             step: 0,
             world_t: t0 - dt,
-            amplifier: Amplifier::new(dt).with_hold(WMR_AMPLIFIER_HOLD),
+            amplifier: Amplifier::new(dt),
             command: Vector2::zeros(),
             command_at: None,
             contact_delta: Vector2::zeros(),
@@ -196,6 +186,13 @@ impl WmrPlantLoop {
         }
         self.counts.stale_force_ticks = self.amplifier.stale_steps();
         self.publish(t);
+    }
+
+    /// Fault injection (`[faults] silent_amplifier`): the amplifier does
+    /// not say where it stopped pushing.
+    pub fn with_silent_amplifier(mut self, silent: bool) -> Self {
+        self.amplifier = self.amplifier.with_silent(silent);
+        self
     }
 
     fn device_q(&self) -> Vector3<f64> {
@@ -308,10 +305,7 @@ impl WmrPlantLoop {
         let (q, qd) = (self.stick.q(), self.stick.qd());
         let h = self.stick.params().mass;
         let kinetic = [0.5 * h[0] * qd[0] * qd[0], 0.5 * h[1] * qd[1] * qd[1]];
-        let (zero_force_since_ns, zero_at) = match self.amplifier.zero_since() {
-            Some((since, at)) => (Nanos::from_secs(since).0.max(1), at),
-            None => (0, Vector3::zeros()),
-        };
+        let (zero_force_since_ns, zero_force_position) = self.amplifier.reported_zero();
         let _ = self.haptic_out.publish(
             t_ns,
             HapticState {
@@ -322,7 +316,7 @@ impl WmrPlantLoop {
                 device_energy: kinetic[0] + kinetic[1],
                 applied_force_seq: self.amplifier.seq(),
                 zero_force_since_ns,
-                zero_force_position: [zero_at.x, zero_at.y, 0.0],
+                zero_force_position,
                 ..Default::default()
             },
         );

@@ -46,6 +46,7 @@ pub fn plant(
 ) -> impl FnOnce(&Node, f64) -> Result<WmrPlantLoop, String> {
     move |node, t0| {
         WmrPlantLoop::new(&cfg.scenario, cfg.rt.rt.seed, node, t0, t0 + lead)
+            .map(|p| p.with_silent_amplifier(cfg.rt.faults.silent_amplifier))
             .map_err(|err| err.to_string())
     }
 }
