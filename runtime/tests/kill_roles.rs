@@ -41,6 +41,7 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 struct Run {
     dir: PathBuf,
+    ns: String,
     log: String,
     trace: Csv,
     summary: serde_json::Value,
@@ -123,6 +124,7 @@ fn kill_and_restart(victim: &str, config_again: Option<&str>) -> Run {
         trace,
         summary: json(&rec.join("summary.json")),
         dir,
+        ns,
         log,
     }
 }
@@ -393,8 +395,11 @@ fn a_killed_plant_leaves_the_loops_in_their_safe_states_and_a_new_one_is_flown_a
         frames > 800,
         "frames {frames}: the new plant's were refused? {s}"
     );
+    // The killed plant's node is gone (removed by the new plant or by any
+    // other process opening a node on this host: iceoryx2's cleanup is
+    // host-wide), so the new plant could take its single-publisher streams.
     let p = r.restarted("plant");
-    assert!(count(&p, &["cleaned_dead_nodes"]) >= 1, "{p}");
+    assert_eq!(teleop_topics::dead_nodes_of(&r.ns), 0, "{p}");
     // The new device (its own port integral) starts new books.
     assert_eq!(fig(&r.summary, "energy_books"), 2.0, "{log}");
     common::passed(

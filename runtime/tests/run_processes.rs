@@ -148,10 +148,11 @@ fn a_plant_killed_with_sigkill_restarts_and_reclaims_its_streams() {
     let (status, text) = finish(second, "restarted plant");
     assert!(status.success(), "{text}");
     let restarted = json(&dir.join("second/plant/loops.json"));
-    assert!(
-        restarted["cleaned_dead_nodes"].as_u64().unwrap() >= 1,
-        "{restarted}\n{text}"
-    );
+    // The killed plant's node is gone: removed by the new plant's cleanup
+    // or by another process's on this host (iceoryx2's is host-wide, and
+    // this binary's other tests open nodes meanwhile), so the count of
+    // this run's dead nodes is asked, not who removed them.
+    assert_eq!(teleop_topics::dead_nodes_of(&ns), 0, "{restarted}\n{text}");
     assert!(
         restarted["loops"][0]["cycles"].as_u64().unwrap() > 1000,
         "{restarted}"

@@ -45,7 +45,7 @@ pub use header::{Header, Stamped};
 pub use link::{DownSample, LinkEcho, UpSample, flags};
 pub use master::MasterState;
 pub use master_inputs::{MASTER_MAX_PACKETS, MasterInputs};
-pub use node::{Node, NodeError, dead_nodes, open_node};
+pub use node::{Node, NodeError, dead_nodes, dead_nodes_of, open_node};
 pub use port::{Publisher, Subscriber, SubscriberStats};
 pub use topic::{Settings, Topic};
 pub use uav::{MocapSample, UavCommandSample, UavEstimateSample, UavTruth};

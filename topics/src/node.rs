@@ -3,6 +3,7 @@
 
 use core::fmt;
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
 use crate::error::OpenError;
@@ -85,10 +86,30 @@ pub fn open_node(namespace: &str, name: &str) -> Result<Node, NodeError> {
 
 /// Nodes on this host whose process died without removing them.
 pub fn dead_nodes() -> u64 {
+    count_dead(|_| true)
+}
+
+/// Dead nodes of the run `namespace` (named `NAMESPACE/ROLE` by
+/// [`open_node`]). iceoryx2's cleanup is host-wide: any process that
+/// opens a node may remove another run's dead ones, so a test asks
+/// whether its own run's are gone, not who removed them.
+pub fn dead_nodes_of(namespace: &str) -> u64 {
+    let prefix = format!("{namespace}/");
+    count_dead(|name| name.starts_with(&prefix))
+}
+
+fn count_dead(counted: impl Fn(&str) -> bool) -> u64 {
     let mut dead = 0;
     let _ = iceoryx2::node::Node::<ipc::Service>::list(Config::global_config(), |state| {
-        if matches!(state, iceoryx2::node::NodeState::Dead(_)) {
-            dead += 1;
+        if let iceoryx2::node::NodeState::Dead(view) = state {
+            // A node whose details cannot be read is counted as anyone's.
+            let name = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().as_str().to_owned());
+            if name.as_deref().is_none_or(&counted) {
+                dead += 1;
+            }
         }
         CallbackProgression::Continue
     });
