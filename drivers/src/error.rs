@@ -37,6 +37,55 @@ impl fmt::Display for ErrorKind {
     }
 }
 
+impl ErrorKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [ErrorKind; 7] = [
+        Self::Disconnected,
+        Self::Timeout,
+        Self::Malformed,
+        Self::OutOfRange,
+        Self::NotActive,
+        Self::Io,
+        Self::Other,
+    ];
+
+    /// Its name as a report's key (`out_of_range`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Self::Disconnected => "disconnected",
+            Self::Timeout => "timeout",
+            Self::Malformed => "malformed",
+            Self::OutOfRange => "out_of_range",
+            Self::NotActive => "not_active",
+            Self::Io => "io",
+            Self::Other => "other",
+        }
+    }
+}
+
+/// How many errors of each [`ErrorKind`] a loop saw from one device
+/// operation (a loop's summary says why its readings failed, not only
+/// how often). `Copy`, allocation-free.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ErrorCounts([u64; 7]);
+
+impl ErrorCounts {
+    /// Count `e`.
+    pub fn add(&mut self, e: &impl Error) {
+        self.0[e.kind() as usize] += 1;
+    }
+
+    /// The count of `kind`.
+    pub fn get(&self, kind: ErrorKind) -> u64 {
+        self.0[kind as usize]
+    }
+
+    /// Every kind with its count (zeros included).
+    pub fn iter(&self) -> impl Iterator<Item = (ErrorKind, u64)> + '_ {
+        ErrorKind::ALL.into_iter().map(|k| (k, self.get(k)))
+    }
+}
+
 /// A device error: anything that can say which [`ErrorKind`] it is.
 pub trait Error: fmt::Debug {
     /// The generic kind of this error.
@@ -81,3 +130,23 @@ macro_rules! lifecycle_and_validation_errors {
 }
 #[allow(unused_imports)]
 pub(crate) use lifecycle_and_validation_errors;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_each_kind_apart() {
+        let mut c = ErrorCounts::default();
+        c.add(&ErrorKind::Timeout);
+        c.add(&ErrorKind::Timeout);
+        c.add(&ErrorKind::Other);
+        assert_eq!(c.get(ErrorKind::Timeout), 2);
+        assert_eq!(c.get(ErrorKind::Other), 1);
+        assert_eq!(c.get(ErrorKind::Disconnected), 0);
+        assert_eq!(c.iter().map(|(_, n)| n).sum::<u64>(), 3);
+        for (i, k) in ErrorKind::ALL.into_iter().enumerate() {
+            assert_eq!(k as usize, i, "{k:?} out of order");
+        }
+    }
+}

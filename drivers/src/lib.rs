@@ -59,7 +59,7 @@ pub mod vicon;
 ))]
 pub(crate) mod testutil;
 
-pub use error::{Error, ErrorKind, ErrorType};
+pub use error::{Error, ErrorCounts, ErrorKind, ErrorType};
 pub use lifecycle::{Lifecycle, LifecycleState, State, TransitionError};
 pub use traits::{
     BaseCommand, BaseMode, BodyName, BodyPose, HapticDevice, HapticLimits, HapticReading,

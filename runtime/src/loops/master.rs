@@ -13,6 +13,7 @@
 //! session and the echo of the newest feedback PSPM accepted.
 
 use teleop_control::master::HapticMaster;
+use teleop_drivers::ErrorCounts;
 use teleop_drivers::traits::{HapticDevice, HapticReading};
 use teleop_roles::Nanos;
 use teleop_roles::session::{SESSION_ROWS, SessionEnergy, SessionLedger};
@@ -87,6 +88,9 @@ pub fn up_sample(p: &QPacket) -> UpSample {
 pub struct MasterCounts {
     /// The core's counts (readings, receptions, releases).
     pub core: teleop_roles::uav::master::MasterCounts,
+    /// Device readings that failed, by kind (each one a tick of zero
+    /// force).
+    pub read_errors: ErrorCounts,
     /// Force writes the device refused.
     pub write_errors: u64,
     /// `q(k)` packets sent.
@@ -115,6 +119,7 @@ pub struct MasterLoop<D: HapticDevice> {
     session: u64,
     echo: EchoSource,
     received: [Option<Received>; MASTER_MAX_PACKETS],
+    read_errors: ErrorCounts,
     write_errors: u64,
     sent: u64,
 }
@@ -142,6 +147,7 @@ impl<D: HapticDevice> MasterLoop<D> {
             session,
             echo: EchoSource::new(),
             received: [None; MASTER_MAX_PACKETS],
+            read_errors: ErrorCounts::default(),
             write_errors: 0,
             sent: 0,
         }
@@ -150,7 +156,13 @@ impl<D: HapticDevice> MasterLoop<D> {
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`) after `dt`
     /// seconds since the last one.
     pub fn tick(&mut self, t: f64, dt: f64) {
-        let reading = self.device.read(t, dt).ok();
+        let reading = match self.device.read(t, dt) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                self.read_errors.add(&e);
+                None
+            }
+        };
         let now = Nanos::from_secs(t);
         let mut core_in = teleop_roles::uav::MasterInputs {
             dt: Nanos::from_secs(dt),
@@ -228,6 +240,7 @@ impl<D: HapticDevice> MasterLoop<D> {
     pub fn counts(&self) -> MasterCounts {
         MasterCounts {
             core: self.core.counts(),
+            read_errors: self.read_errors,
             write_errors: self.write_errors,
             sent: self.sent,
         }

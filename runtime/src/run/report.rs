@@ -377,6 +377,7 @@ fn loops_json(r: &RunResult) -> String {
             "master".into(),
             serde_json::json!({
                 "bad_readings": c.core.bad_readings, "write_errors": c.write_errors,
+                "read_errors": error_counts(&c.read_errors),
                 "received": c.core.received, "accepted": c.core.accepted, "modulated": c.core.modulated,
                 "rejected": c.core.rejected, "sent": c.sent, "releases": c.core.releases,
                 "frames": receiver(&m.link),
@@ -479,4 +480,14 @@ fn link_figures(s: &mut teleop_sim::summary::Summary, side: &str, c: &crate::lin
     s.figure(&format!("link_delay_min_s_{side}"), c.delay.min);
     s.figure(&format!("link_delay_mean_s_{side}"), c.delay.mean());
     s.figure(&format!("link_delay_max_s_{side}"), c.delay.max);
+}
+
+/// A loop's device errors by kind, as `loops.json` says them (`{"timeout":
+/// 3, ...}`, kinds with none left out).
+fn error_counts(c: &teleop_drivers::ErrorCounts) -> serde_json::Value {
+    c.iter()
+        .filter(|&(_, n)| n > 0)
+        .map(|(k, n)| (k.key().to_owned(), serde_json::Value::from(n)))
+        .collect::<serde_json::Map<_, _>>()
+        .into()
 }
