@@ -137,7 +137,7 @@ impl WmrRunConfig {
     /// The WMR scenario `info` with the rt defaults and `user` merged over
     /// it, checked.
     pub fn load(info: &ScenarioInfo, user: Option<&str>) -> Result<Self, ConfigError> {
-        let (rt, table, merged) = split(&info.default_config, user)?;
+        let (rt, table, merged) = split(info.default_config, user)?;
         let mut scenario: WmrScenario = typed(table)?;
         scenario.run.validate()?;
         // The rt books pair samples of three processes' clocks: the same
