@@ -267,6 +267,8 @@ from mcap.reader import make_reader
 out = {}
 with open(sys.argv[1], "rb") as f:
     for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+        if schema is None:
+            continue  # core/ROLE: binary core frames for replay, never viewed live
         t = out.setdefault(channel.topic, {
             "schemaName": schema.name, "schemaEncoding": schema.encoding,
             "schema": schema.data.decode(), "encoding": channel.message_encoding,
