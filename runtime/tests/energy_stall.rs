@@ -183,3 +183,47 @@ fn with_a_silent_amplifier_the_same_wmr_stalls_fail_the_storage_check() {
         storage["value"], storage["bound"]
     );
 }
+
+/// The WMR slave's thread sleeps 300 ms once, 3 s into the drive.
+const WMR_SLAVE_STALL: &str = "[faults]\nstall = [{ loop = \"slave\", at = 3.0, ms = 300.0 }]\n";
+
+/// A stalled WMR slave: the robot stops by its own watchdog (no command
+/// for 0.1 s, `COMMAND_TIMEOUT`, then ν = ω = 0 until commands come
+/// again: 100 robot steps of 2 ms predicted), the recorder names the
+/// `wmr/slave` silence (silent after 0.1 s, `silent_after` of a 2 ms
+/// stream in a 20 ms trace: 0.2 s predicted, within two trace rows), and
+/// the storage inequalities hold through it.
+#[test]
+fn a_stalled_wmr_slave_stops_the_robot_and_its_silence_is_named() {
+    let (out, code, log) = run_scenario(
+        "wmr_fig5_12_kin_heading_short",
+        "wmr-slave",
+        WMR_SLAVE_STALL,
+    );
+    assert!(matches!(code, Some(0 | 1)), "{log}");
+    let summary = json(&out.join("summary.json"));
+    common::passed(
+        &summary,
+        &[
+            "port1_margin_J",
+            "port2_margin_J",
+            "storage_margin_J",
+            "pspm_deficit_J",
+        ],
+        &log,
+    );
+    let stopped = figure(&summary, "rt_plant_command_timeout_steps");
+    assert!(
+        (90.0..=110.0).contains(&stopped),
+        "robot steps stopped by its watchdog: {stopped} (100 predicted)\n{log}"
+    );
+    assert_eq!(figure(&summary, "recorder_silences"), 1.0, "{log}");
+    let silent = figure(&summary, "recorder_silent_s_wmr_slave");
+    assert!(
+        (0.16..=0.24).contains(&silent),
+        "wmr/slave silent {silent} s (0.2 s predicted)\n{log}"
+    );
+    let md = std::fs::read_to_string(out.join("deadlines.md")).unwrap();
+    assert!(md.contains("- `wmr/slave`: 3."), "{md}");
+    println!("wmr slave stall: robot stopped {stopped} steps, wmr/slave silent {silent} s");
+}

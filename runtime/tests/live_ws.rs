@@ -466,3 +466,101 @@ fn a_port_in_use_stops_the_run_before_any_loop_with_exit_2() {
     drop(taken);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A `--live` WMR run: the robot's streams, its trace rows and its 3-D
+/// view reach a client as they happen (the WMR's `--mcap` file is written
+/// after the run, so there is no file to compare with here; the 3-D view
+/// is compared with the truth stream it draws).
+#[test]
+fn a_wmr_run_streams_its_robot_trace_and_scene_live() {
+    let py = common::python_with(&[("websockets", "websockets")]);
+    let dir = scratch("wmr");
+    let addr = free_addr().to_string();
+    let ns = format!("livewmr{}", std::process::id());
+    let run = start_run(
+        &ns,
+        &dir,
+        "6s",
+        &[
+            "--scenario",
+            "wmr_fig5_12_kin_heading_short",
+            "--live-addr",
+            &addr,
+        ],
+    );
+    let uri = format!("ws://{addr}");
+    let r = run_python(
+        py,
+        CLIENT_PY,
+        &[&uri, "wmr/truth,wmr/slave,/tf,/scene,trace", "2.5"],
+    );
+    let out = finish(run, "teleop run --scenario wmr_* --live");
+    // A 6 s run of a 130 s route: checks of the whole route may fail
+    // (exit 1); the stream is what is tested here.
+    assert!(out.status.code().is_some_and(|c| c <= 1), "{}", text(&out));
+    for (topic, schema) in [
+        ("wmr/truth", "teleop.WmrTruth"),
+        ("wmr/master", "teleop.WmrMasterBooks"),
+        ("wmr/slave", "teleop.WmrSlaveBooks"),
+        ("diag/loops", "teleop.LoopDiag"),
+        ("trace", "teleop.TraceRow"),
+        ("/tf", "foxglove.FrameTransforms"),
+        ("/scene", "foxglove.SceneUpdate"),
+    ] {
+        let c = &r["channels"][topic];
+        assert_eq!(c["schemaName"], schema, "`{topic}`: {}", r["channels"]);
+    }
+    for topic in ["wmr/truth", "wmr/slave"] {
+        check_stream(&r, topic);
+    }
+    let msgs = |topic: &str| -> Vec<serde_json::Value> {
+        r["topics"][topic]["messages"]
+            .as_array()
+            .unwrap_or_else(|| panic!("no `{topic}` messages: {}", r["topics"]))
+            .iter()
+            .map(|m| serde_json::from_str(m[1].as_str().unwrap()).unwrap())
+            .collect()
+    };
+    // The 3-D view draws the robot where the truth stream put it: every
+    // `/tf` pose is one of the truth samples' (x, y).
+    let truth: Vec<[f64; 2]> = msgs("wmr/truth")
+        .iter()
+        .map(|t| {
+            [
+                t["pose"][0].as_f64().unwrap(),
+                t["pose"][1].as_f64().unwrap(),
+            ]
+        })
+        .collect();
+    let tf = msgs("/tf");
+    assert!(tf.len() >= 50, "only {} /tf messages in 2.5 s", tf.len());
+    for m in &tf {
+        let tr = &m["transforms"][0];
+        assert_eq!(tr["child_frame_id"], "wmr", "{m}");
+        let x = tr["translation"]["x"].as_f64().unwrap();
+        let y = tr["translation"]["y"].as_f64().unwrap();
+        assert!(
+            truth
+                .iter()
+                .any(|p| (p[0] - x).abs() < 1e-12 && (p[1] - y).abs() < 1e-12),
+            "/tf pose ({x}, {y}) is no wmr/truth sample's"
+        );
+    }
+    // Obstacles, body and sonar rays in the scene; the trace's rows with
+    // the robot's columns.
+    let ids: std::collections::BTreeSet<String> = msgs("/scene")
+        .iter()
+        .flat_map(|s| s["entities"].as_array().cloned().unwrap_or_default())
+        .filter_map(|e| e["id"].as_str().map(str::to_owned))
+        .collect();
+    for id in ["obstacles", "wmr", "sonar"] {
+        assert!(ids.contains(id), "no `{id}` entity in /scene: {ids:?}");
+    }
+    let rows = msgs("trace");
+    assert!(rows.len() >= 20, "only {} trace rows", rows.len());
+    assert!(
+        rows.iter()
+            .any(|row| row["x"].is_f64() && row["phi"].is_f64())
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -243,12 +243,6 @@ fn print_checks(summary: &Summary) -> ExitCode {
 
 /// `teleop run` of a WMR scenario.
 fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
-    if args.live || args.live_addr.is_some() {
-        eprintln!(
-            "teleop run: --live: not yet for a WMR scenario (its --mcap recording opens in Foxglove after the run)"
-        );
-        return ExitCode::from(2);
-    }
     let cfg = Arc::new(cfg);
     eprintln!(
         "teleop run: `{}` ({:?}), role {}, {duration:.1} s, namespace `{}`",
@@ -263,6 +257,7 @@ fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
         duration,
         start_at: args.start_at,
         keep_cores: args.mcap.is_some(),
+        live: live_addr(args.live, args.live_addr),
     };
     let result = match run_wmr(&opts) {
         Ok(r) => r,

@@ -6,8 +6,15 @@ use serde::Deserialize;
 use super::ConfigError;
 use teleop_drivers::select::{HapticBackend, UavBackend};
 
-/// The loops a stall can be injected into.
-pub const STALL_LOOPS: [&str; 4] = ["plant", "master", "virtual_point", "flight"];
+/// The loops a stall can be injected into, in either kind of run (each
+/// run takes only its own: [`UAV_LOOPS`], [`WMR_LOOPS`]).
+pub const STALL_LOOPS: [&str; 5] = ["plant", "master", "slave", "virtual_point", "flight"];
+
+/// The loops of a UAV run.
+pub const UAV_LOOPS: [&str; 4] = ["plant", "master", "virtual_point", "flight"];
+
+/// The loops of a WMR run.
+pub const WMR_LOOPS: [&str; 3] = ["plant", "master", "slave"];
 
 /// Longest stall that can be injected \[ms\]: longer than the supervisor's
 /// watchdog would only test systemd.
@@ -72,6 +79,21 @@ impl FaultsSection {
                      (backends.haptic and backends.uav kind = \"sim\")"
                         .into(),
                 );
+            }
+        }
+        Ok(())
+    }
+
+    /// Every stall names a loop of this run (`loops`, of a `kind` run):
+    /// a stall of a loop the run does not have would never happen.
+    pub fn of_loops(&self, loops: &[&str], kind: &str) -> Result<(), ConfigError> {
+        for (i, s) in self.stall.iter().enumerate() {
+            if !loops.contains(&s.loop_name.as_str()) {
+                return Err(ConfigError(format!(
+                    "`faults.stall[{i}].loop`: {:?} is not a loop of a {kind} run (its loops: {})",
+                    s.loop_name,
+                    loops.join(", ")
+                )));
             }
         }
         Ok(())

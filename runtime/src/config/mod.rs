@@ -212,6 +212,7 @@ impl RunConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let s = &self.scenario;
         self.rt.validate()?;
+        self.rt.faults.of_loops(&faults::UAV_LOOPS, "UAV")?;
         for (key, p) in [
             ("loops.master", s.loops.master),
             ("loops.virtual_point", s.loops.virtual_point),

@@ -160,6 +160,7 @@ impl WmrRunConfig {
     /// Every value checked before a thread starts, with its key's path.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.rt.validate()?;
+        self.rt.faults.of_loops(&super::faults::WMR_LOOPS, "WMR")?;
         let s = &self.scenario;
         period("loops.master", s.loops.master)?;
         period("loops.slave", s.loops.slave)?;
@@ -220,5 +221,27 @@ mod tests {
             AnyRunConfig::load(Some(&text), None).unwrap(),
             AnyRunConfig::Wmr(_)
         ));
+    }
+
+    #[test]
+    fn a_stall_must_name_a_loop_of_the_run() {
+        let stall =
+            |l: &str| format!("[faults]\nstall = [{{ loop = {l:?}, at = 1.0, ms = 20.0 }}]\n");
+        let wmr = Some("wmr_fig5_12_kin_heading_short");
+        assert!(AnyRunConfig::load(Some(&stall("slave")), wmr).is_ok());
+        let e = AnyRunConfig::load(Some(&stall("flight")), wmr)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("faults.stall[0].loop") && e.contains("WMR"),
+            "{e}"
+        );
+        let e = AnyRunConfig::load(Some(&stall("slave")), None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("faults.stall[0].loop") && e.contains("UAV"),
+            "{e}"
+        );
     }
 }

@@ -5,7 +5,8 @@ use serde_json::{Map, Value, json};
 use teleop_sim::trace::Trace;
 use teleop_topics::{
     FlightInputs, HapticState, Header, LoopDiag, LoopName, MasterInputs, MasterState,
-    UavEstimateSample, UavTruth, VpInputs, VpState, streams,
+    UavEstimateSample, UavTruth, VpInputs, VpState, WmrMasterBooks, WmrSlaveBooks, WmrTruth,
+    streams,
 };
 
 /// A field of a recorded sample: its JSON Schema and its JSON value.
@@ -333,6 +334,70 @@ json_message!(
     ]
 );
 
+json_message!(
+    WmrTruth,
+    streams::WMR_TRUTH,
+    "teleop.WmrTruth",
+    [
+        q,
+        q_dot,
+        human,
+        work,
+        kinetic,
+        max_abs_q,
+        pose,
+        accel,
+        distance,
+        min_distance,
+        route_finished_ns,
+        engaged,
+        refused_steps,
+    ]
+);
+
+json_message!(
+    WmrMasterBooks,
+    streams::WMR_MASTER,
+    "teleop.WmrMasterBooks",
+    [
+        reading_t_ns,
+        force,
+        ybar,
+        energy,
+        spring,
+        energy_in,
+        energy_out,
+        pending,
+        deficit,
+        modulated,
+        saturations,
+        bad_readings,
+        link_state,
+        reading_ok,
+    ]
+);
+
+json_message!(
+    WmrSlaveBooks,
+    streams::WMR_SLAVE,
+    "teleop.WmrSlaveBooks",
+    [
+        reading_t_ns,
+        delta,
+        command,
+        set_position,
+        storage,
+        energy,
+        pending,
+        deficit,
+        env_work,
+        modulated,
+        bad_readings,
+        link_state,
+        stopped,
+    ]
+);
+
 /// The topic of a recording's trace rows.
 pub const TRACE_TOPIC: &str = "trace";
 
@@ -431,6 +496,9 @@ mod tests {
         check::<UavEstimateSample>();
         check::<FlightInputs>();
         check::<LoopDiag>();
+        check::<WmrTruth>();
+        check::<WmrMasterBooks>();
+        check::<WmrSlaveBooks>();
         assert_eq!(
             HapticState::schema()["properties"]["position"]["maxItems"],
             3

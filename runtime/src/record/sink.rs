@@ -49,10 +49,12 @@ pub fn plot_metadata(
 
 use crate::live::{LiveChannel, LiveServer};
 
-/// The recorder's sink: `haptic/state`, `master/state`, `uav/truth`,
-/// `vp/state`, `uav/estimate`, the three loops' `*/inputs` and
-/// `diag/loops`, every sample the recorder drains, to an MCAP file, the
-/// live view (`teleop run --live`), or both: every channel added with [`add_json_channel`](Self::add_json_channel) goes to each.
+/// The recorder's sink: every sample the recorder drains (a UAV run's
+/// `haptic/state`, `master/state`, `uav/truth`, `vp/state`,
+/// `uav/estimate`, the three loops' `*/inputs` and `diag/loops`; a WMR
+/// run's `wmr/truth`, `wmr/master`, `wmr/slave`), to an MCAP file, the
+/// live view (`teleop run --live`), or both: every channel added with
+/// [`add_json_channel`](Self::add_json_channel) goes to each.
 #[derive(Debug)]
 pub struct TopicSink {
     file: Option<McapFile>,
@@ -80,9 +82,31 @@ impl TopicSink {
         Self::open(Some(path), None, config_toml, run)
     }
 
-    /// The channels to an MCAP file at `path` (with the metadata of
-    /// [`create`](Self::create)) if given, and to `live` if given.
+    /// The UAV run's channels (`haptic/state`, `master/state`, ...) to an
+    /// MCAP file at `path` (with the metadata of [`create`](Self::create))
+    /// if given, and to `live` if given.
     pub fn open(
+        path: Option<&Path>,
+        live: Option<LiveServer>,
+        config_toml: &str,
+        run: BTreeMap<String, String>,
+    ) -> Result<Self, McapError> {
+        let mut sink = Self::empty(path, live, config_toml, run)?;
+        sink.add_topic::<HapticState>()?;
+        sink.add_topic::<MasterState>()?;
+        sink.add_topic::<MasterInputs>()?;
+        sink.add_topic::<UavTruth>()?;
+        sink.add_topic::<VpState>()?;
+        sink.add_topic::<VpInputs>()?;
+        sink.add_topic::<UavEstimateSample>()?;
+        sink.add_topic::<FlightInputs>()?;
+        sink.add_topic::<LoopDiag>()?;
+        Ok(sink)
+    }
+
+    /// A sink to `path` and/or `live` with no topic channel yet (add them
+    /// with [`add_topic`](Self::add_topic)).
+    pub fn empty(
         path: Option<&Path>,
         live: Option<LiveServer>,
         config_toml: &str,
@@ -94,15 +118,6 @@ impl TopicSink {
             channels: Vec::with_capacity(12),
             buf: Vec::with_capacity(1024),
         };
-        sink.topic::<HapticState>()?;
-        sink.topic::<MasterState>()?;
-        sink.topic::<MasterInputs>()?;
-        sink.topic::<UavTruth>()?;
-        sink.topic::<VpState>()?;
-        sink.topic::<VpInputs>()?;
-        sink.topic::<UavEstimateSample>()?;
-        sink.topic::<FlightInputs>()?;
-        sink.topic::<LoopDiag>()?;
         if let Some(f) = &mut sink.file {
             write_provenance(f, config_toml)?;
             f.metadata("run", run)?;
@@ -110,7 +125,8 @@ impl TopicSink {
         Ok(sink)
     }
 
-    fn topic<T: JsonMessage>(&mut self) -> Result<(), McapError> {
+    /// The channel of topic `T`, which [`write`](Self::write) then takes.
+    pub fn add_topic<T: JsonMessage>(&mut self) -> Result<(), McapError> {
         let ch = self.add_json_channel(T::TOPIC, T::SCHEMA_NAME, &T::schema())?;
         self.channels.push((T::TOPIC, ch));
         Ok(())

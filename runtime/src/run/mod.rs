@@ -259,20 +259,21 @@ pub(crate) fn join<S>(
     }
 }
 
-/// Run `opts.role` for `opts.duration` seconds (or until SIGINT/SIGTERM).
-pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
-    let cfg = &opts.cfg;
-    let records = opts.role.runs(Role::Recorder) && cfg.rt.rt.record;
-    // The MCAP file and the live server are set up before any loop
-    // starts, so a bad path or a taken port stops nothing.
-    if let (Some(addr), false) = (opts.live, records) {
+/// The live view on `addr` (`--live`), if asked for, started before any
+/// loop so a taken port stops nothing; refused for a process that does
+/// not record (`records`: it runs the recorder, `rt.record` is on).
+pub(crate) fn start_live(
+    addr: Option<SocketAddr>,
+    records: bool,
+    role: Role,
+) -> Result<Option<LiveServer>, RunError> {
+    if let (Some(addr), false) = (addr, records) {
         return Err(RunError::Recorder(format!(
             "--live {addr}: role `{}` does not record here (run `all` or `recorder` with rt.record = true)",
-            opts.role.name()
+            role.name()
         )));
     }
-    let live = opts
-        .live
+    let live = addr
         .map(LiveServer::start)
         .transpose()
         .map_err(RunError::Live)?;
@@ -282,6 +283,16 @@ pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
             l.local_addr()
         );
     }
+    Ok(live)
+}
+
+/// Run `opts.role` for `opts.duration` seconds (or until SIGINT/SIGTERM).
+pub fn run(opts: &RunOptions) -> Result<RunResult, RunError> {
+    let cfg = &opts.cfg;
+    let records = opts.role.runs(Role::Recorder) && cfg.rt.rt.record;
+    // The MCAP file and the live server are set up before any loop
+    // starts, so a bad path or a taken port stops nothing.
+    let live = start_live(opts.live, records, opts.role)?;
     let sink = match &opts.mcap {
         Some(path) if !records => {
             return Err(RunError::Recorder(format!(

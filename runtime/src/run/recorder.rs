@@ -308,7 +308,9 @@ impl Recorder<'_> {
     /// an error is handled as in [`Recorder::log`].
     fn log_row(&mut self, t_ns: u64, row: &[f64], u: Option<&UavTruth>, p: [f64; 3]) {
         if let (Some(s), Some(t)) = (&mut self.sink, &mut self.run_trace)
-            && let Err(e) = t.write_row(s, t_ns, row, u, p)
+            && let Err(e) = t.write_row(s, t_ns, row, |v| {
+                u.and_then(|u| v.uav_pose(t_ns, u.position, u.quaternion, p))
+            })
         {
             let msg = format!("recorder: {e}");
             eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");

@@ -72,13 +72,7 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
     let s = &mut o.summary;
     s.figure("recorder_rows", rec.rows as f64);
     s.figure("recorder_missed_rows", rec.missed_rows as f64);
-    s.figure("recorder_silences", rec.silences.len() as f64);
-    for (stream, secs) in silent_seconds(rec) {
-        s.figure(
-            &format!("recorder_silent_s_{}", stream.replace('/', "_")),
-            secs,
-        );
-    }
+    super::silence::figures(s, &rec.silences);
     s.figure("recorder_out_of_order", rec.out_of_order as f64);
     s.figure("recorder_stream_restarts", rec.restarts as f64);
     for (k, v) in &rec.gaps {
@@ -123,17 +117,6 @@ pub fn outcome(cfg: &RunConfig, r: &RunResult) -> Option<Outcome> {
         );
     }
     Some(o)
-}
-
-/// Seconds of the trace each stream that fell silent was silent for.
-fn silent_seconds(
-    rec: &super::recorder::Recording,
-) -> std::collections::BTreeMap<&'static str, f64> {
-    let mut by = std::collections::BTreeMap::new();
-    for x in &rec.silences {
-        *by.entry(x.stream).or_insert(0.0) += x.to - x.from;
-    }
-    by
 }
 
 /// The real-time settings that were refused, one line each.
@@ -267,19 +250,7 @@ pub fn write(
                 .collect::<Vec<_>>()
                 .join(", ")
         );
-        if rec.silences.is_empty() {
-            let _ = writeln!(md, "\nNo stream fell silent.");
-        } else {
-            let _ = writeln!(
-                md,
-                "\nSilent streams (no new sample for {} of their periods and {} trace periods; their columns are NaN there, and the checks name the spans they could not see):\n",
-                super::silence::SILENT_PERIODS,
-                super::silence::SILENT_ROWS
-            );
-            for x in &rec.silences {
-                let _ = writeln!(md, "- `{}`: {:.2}-{:.2} s", x.stream, x.from, x.to);
-            }
-        }
+        md.push_str(&super::silence::markdown(&rec.silences));
     }
     if let Some(rec) = &r.recording
         && !rec.diag.is_empty()

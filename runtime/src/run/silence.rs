@@ -113,6 +113,42 @@ impl StreamWatch {
     }
 }
 
+/// Seconds of the trace each stream that fell silent was silent for.
+pub fn silent_seconds(silences: &[Silence]) -> std::collections::BTreeMap<&'static str, f64> {
+    let mut by = std::collections::BTreeMap::new();
+    for x in silences {
+        *by.entry(x.stream).or_insert(0.0) += x.to - x.from;
+    }
+    by
+}
+
+/// The report's figures of `silences`: how many spans, and each stream's
+/// silent seconds (`recorder_silent_s_STREAM`).
+pub fn figures(s: &mut teleop_sim::summary::Summary, silences: &[Silence]) {
+    s.figure("recorder_silences", silences.len() as f64);
+    for (stream, secs) in silent_seconds(silences) {
+        s.figure(
+            &format!("recorder_silent_s_{}", stream.replace('/', "_")),
+            secs,
+        );
+    }
+}
+
+/// The paragraph of `deadlines.md` that names the silent spans.
+pub fn markdown(silences: &[Silence]) -> String {
+    use std::fmt::Write as _;
+    if silences.is_empty() {
+        return "\nNo stream fell silent.\n".to_owned();
+    }
+    let mut md = format!(
+        "\nSilent streams (no new sample for {SILENT_PERIODS} of their periods and {SILENT_ROWS} trace periods; their columns are NaN there, and the checks name the spans they could not see):\n\n"
+    );
+    for x in silences {
+        let _ = writeln!(md, "- `{}`: {:.2}-{:.2} s", x.stream, x.from, x.to);
+    }
+    md
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

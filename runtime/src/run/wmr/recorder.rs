@@ -4,11 +4,17 @@
 //! device step it read ([`WmrBooks`]), and appends one row with the
 //! simulator's columns (`teleop_sim::scenario::wmr::teleop::COLUMNS`) from
 //! the newest sample of each stream, so the simulator's trace checks and
-//! figures run unchanged on it. A stream not heard yet gives NaN columns.
+//! figures run unchanged on it. A stream not heard for
+//! [`silent_after`] its period (a process died, a loop stalled) gives NaN
+//! columns from then on, and the span is named in the report
+//! ([`Silence`]); so does a stream not heard yet.
 //! With `--mcap` it also keeps every frame of `core/wmr_master` and
 //! `core/wmr_slave` (each tick's core inputs and outputs, what `teleop
 //! replay` feeds fresh cores), about 0.6 MB per second of run, kept in
-//! memory and written to the file with the trace at the end.
+//! memory and written to the file with the trace at the end. With
+//! `--live` every drained sample, each row and the 3-D view (robot,
+//! world, sonar rays) also go to the live view as they come
+//! ([`TopicSink`], [`RunTrace`]).
 
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
@@ -25,7 +31,13 @@ use teleop_topics::{
 use super::books::WmrBooks;
 use crate::executor::{Clock, MonotonicClock, Periodic};
 use crate::record::core_starts::{CoreSource, CoreStart, CoreStarts};
+use crate::record::json::JsonMessage;
+use crate::record::mcap::McapError;
+use crate::record::run_trace::RunTrace;
+use crate::record::sink::TopicSink;
+use crate::run::silence::{Silence, StreamWatch, silent_after};
 use teleop_roles::Nanos;
+use teleop_sim::world::World;
 
 /// Device steps kept to pair the master's books with (1 s at 1 kHz: the
 /// recorder drains every 10-20 ms, and a master book names a step at most
@@ -58,6 +70,8 @@ pub struct WmrRecording {
     pub rows: u64,
     /// Trace periods the recorder woke too late for.
     pub missed_rows: u64,
+    /// The spans in which a traced stream was silent.
+    pub silences: Vec<Silence>,
     /// The cores' frames, if kept (`--mcap`): master, slave.
     pub cores: Vec<CoreTape>,
     /// How each core whose frames were kept was built (from its newest
@@ -100,17 +114,35 @@ fn core_stream(
     ))
 }
 
-/// Record until `stop` is set, then drain once more; the trace's time
-/// zero is `origin_ns` (the run's start), no row after `end_ns`; with
-/// `keep_cores`, every core frame too.
+/// What the recorder of a WMR run is to do besides its trace and books.
+pub struct RecordOptions {
+    /// The scenario's name (the live view's figures).
+    pub name: String,
+    /// The trace's time zero (`CLOCK_MONOTONIC` ns, the run's start).
+    pub origin_ns: u64,
+    /// No row after this instant.
+    pub end_ns: u64,
+    /// Keep every core frame (`--mcap`).
+    pub keep_cores: bool,
+    /// The live view's sink (`--live`), with no channel yet.
+    pub sink: Option<TopicSink>,
+}
+
+/// Record until `stop` is set, then drain once more (see
+/// [`RecordOptions`]).
 pub fn record(
     node: &Node,
     cfg: &Config,
-    origin_ns: u64,
-    end_ns: u64,
-    keep_cores: bool,
+    opts: RecordOptions,
     stop: &Arc<AtomicBool>,
 ) -> Result<WmrRecording, String> {
+    let RecordOptions {
+        name,
+        origin_ns,
+        end_ns,
+        keep_cores,
+        sink,
+    } = opts;
     let e = |err: teleop_topics::OpenError| format!("recorder: {err}");
     let mut p = Ports {
         truth: node.subscriber(&streams::WMR_TRUTH).map_err(e)?,
@@ -138,6 +170,21 @@ pub fn record(
             roles: BTreeMap::new(),
         },
     };
+    let live = match sink {
+        Some(mut s) => {
+            let world =
+                World::new(cfg.world.clone()).map_err(|err| format!("recorder: world: {err}"))?;
+            s.add_topic::<WmrTruth>()
+                .and_then(|()| s.add_topic::<WmrMasterBooks>())
+                .and_then(|()| s.add_topic::<WmrSlaveBooks>())
+                .and_then(|()| s.add_topic::<LoopDiag>())
+                .and_then(|()| RunTrace::wmr(&mut s, &name, cfg, world))
+                .map(|view| (s, view))
+                .map(Some)
+                .map_err(|err| format!("recorder: {err}"))?
+        }
+        None => None,
+    };
     let clock = MonotonicClock::new();
     let period_ns = Nanos::from_secs(cfg.run.record_period).0.max(1);
     let mut timer = Periodic::with_start(clock, period_ns, origin_ns.max(clock.now()))
@@ -153,6 +200,8 @@ pub fn record(
         master: None,
         diag: BTreeMap::new(),
         rows: 0,
+        watches: watches(cfg),
+        live,
     };
     loop {
         let stopping = stop.load(Ordering::Relaxed);
@@ -179,7 +228,23 @@ pub fn record(
             s.frames_missing += missed + before;
         }
     }
+    if let Some((s, _)) = r.live.take() {
+        // A sink with no file cannot fail to finish.
+        let _ = s.finish();
+    }
+    let end = r
+        .trace
+        .column("t")
+        .and_then(|t| t.last().copied())
+        .unwrap_or(0.0);
+    let silences = r
+        .watches
+        .iter()
+        .flat_map(|w| w.silences(end))
+        .filter(|s| s.to > s.from)
+        .collect();
     Ok(WmrRecording {
+        silences,
         origin_ns,
         trace: r.trace,
         books: r.books,
@@ -206,6 +271,26 @@ struct Recorder<'a> {
     master: Option<WmrMasterBooks>,
     diag: BTreeMap<String, LoopDiag>,
     rows: u64,
+    /// `wmr/truth`, `wmr/master`, `wmr/slave`, in [`TRUTH`], [`MASTER`],
+    /// [`SLAVE`] order.
+    watches: [StreamWatch; 3],
+    /// The live view's sink and its trace and 3-D channels.
+    live: Option<(TopicSink, RunTrace)>,
+}
+
+const TRUTH: usize = 0;
+const MASTER: usize = 1;
+const SLAVE: usize = 2;
+
+/// The traced streams' watches: the plant publishes its truth at the
+/// device rate, the master its books at its own, the slave at its own.
+fn watches(cfg: &Config) -> [StreamWatch; 3] {
+    let w = |name, period| StreamWatch::new(name, silent_after(period, cfg.run.record_period));
+    [
+        w(streams::WMR_TRUTH.name, cfg.loops.master),
+        w(streams::WMR_MASTER.name, cfg.loops.master),
+        w(streams::WMR_SLAVE.name, cfg.loops.slave),
+    ]
 }
 
 fn keep<T>(ring: &mut VecDeque<T>, cap: usize, v: T) {
@@ -218,12 +303,18 @@ fn keep<T>(ring: &mut VecDeque<T>, cap: usize, v: T) {
 impl Recorder<'_> {
     fn drain(&mut self, p: &mut Ports) {
         while let Ok(Some(t)) = p.truth.receive() {
+            self.log(&t);
+            self.watches[TRUTH].heard(t.header.t_ns);
             keep(&mut self.truths, TRUTH_KEPT, t);
         }
         while let Ok(Some(s)) = p.slave.receive() {
+            self.log(&s);
+            self.watches[SLAVE].heard(s.header.t_ns);
             keep(&mut self.slaves, SLAVE_KEPT, s);
         }
         while let Ok(Some(m)) = p.master.receive() {
+            self.log(&m);
+            self.watches[MASTER].heard(m.header.t_ns);
             let step = self
                 .truths
                 .binary_search_by_key(&m.reading_t_ns, |t| t.header.t_ns)
@@ -242,6 +333,7 @@ impl Recorder<'_> {
             self.master = Some(m);
         }
         while let Ok(Some(d)) = p.diag.receive() {
+            self.log(&d);
             self.diag.insert(d.name.as_str().to_owned(), d);
         }
         for (sub, kept) in &mut p.cores {
@@ -262,9 +354,10 @@ impl Recorder<'_> {
         let t = (now - self.origin) as f64 * 1e-9;
         let nan2 = [f64::NAN; 2];
         let sc = &self.cfg.scaling;
-        let d = self.truths.back();
-        let m = self.master.as_ref();
-        let s = self.slaves.back();
+        let live = self.watches.each_mut().map(|w| w.row(t, now));
+        let d = self.truths.back().filter(|_| live[TRUTH]);
+        let m = self.master.as_ref().filter(|_| live[MASTER]);
+        let s = self.slaves.back().filter(|_| live[SLAVE]);
         let q = d.map_or(nan2, |d| d.q);
         let qd = d.map_or(nan2, |d| d.q_dot);
         let f = d.map_or(nan2, |d| d.human);
@@ -280,7 +373,7 @@ impl Recorder<'_> {
             pose[4]
         };
         let [port1, port2, storage] = self.books.now;
-        self.trace.push(&[
+        let row = [
             t,
             q[0],
             q[1],
@@ -312,7 +405,34 @@ impl Recorder<'_> {
             accel[1],
             d.map_or(f64::NAN, |d| f64::from(d.engaged)),
             s.map_or(f64::NAN, |s| s.set_position[0]),
-        ]);
+        ];
+        self.trace.push(&row);
         self.rows += 1;
+        if let Some((sink, view)) = &mut self.live {
+            let drawn = d.is_some();
+            let r = view.write_row(sink, now, &row, |v| {
+                drawn.then(|| v.wmr_pose(now, pose[0], pose[1], pose[2]))?
+            });
+            self.sink_error(r);
+        }
+    }
+
+    /// `sample` to the live view, if there is one.
+    fn log<T: JsonMessage>(&mut self, sample: &T) {
+        if let Some((sink, _)) = &mut self.live {
+            let r = sink.write(sample);
+            self.sink_error(r);
+        }
+    }
+
+    /// A sink with no file has nothing that fails; should one, the live
+    /// view ends, said once, and the recording goes on.
+    fn sink_error(&mut self, r: Result<(), McapError>) {
+        if let Err(e) = r {
+            eprintln!(
+                "teleop run: recorder: {e}; live view stopped, the loops and the report go on"
+            );
+            self.live = None;
+        }
     }
 }

@@ -96,6 +96,7 @@ pub fn outcome(cfg: &WmrRunConfig, r: &WmrRunResult) -> Option<Outcome> {
         );
         summary.figure("rt_plant_dropped_steps", p.dropped_steps as f64);
     }
+    crate::run::silence::figures(&mut summary, &rec.silences);
     summary.figure("rt_books_paired", rec.books.paired as f64);
     summary.figure("rt_books_unpaired", rec.books.unpaired as f64);
     Some(Outcome {
@@ -159,6 +160,7 @@ pub fn write(
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        md.push_str(&crate::run::silence::markdown(&rec.silences));
         if !rec.diag.is_empty() {
             md.push_str("\nLoops seen on `diag/loops`:\n\n");
             md.push_str(&diag_table(&rec.diag));

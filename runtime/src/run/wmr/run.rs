@@ -1,18 +1,23 @@
 //! One WMR run: the loops on their threads (or this process's role of
 //! them), the relay, the recorder; joined at the end.
 
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use teleop_topics::open_node;
 
-use super::recorder::{WmrRecording, record};
+use super::recorder::{RecordOptions, WmrRecording, record};
 use super::roles::{self, WmrMasterSummary, WmrSlaveSummary};
 use crate::config::WmrRunConfig;
 use crate::executor::Clock;
 use crate::loops::wmr_plant::WmrPlantCounts;
+use crate::record::sink::TopicSink;
 use crate::run::link::{LinkPlan, LinkSummary};
-use crate::run::{Launch, LoopRow, Role, RunError, join, launch, supervise_until_end, wind_down};
+use crate::run::{
+    Launch, LoopRow, Role, RunError, join, launch, start_live, supervise_until_end, wind_down,
+};
 
 /// What `teleop run` of a WMR scenario was asked to do.
 #[derive(Debug, Clone)]
@@ -27,6 +32,9 @@ pub struct WmrRunOptions {
     pub start_at: Option<f64>,
     /// Keep every core frame for the recording (`--mcap`).
     pub keep_cores: bool,
+    /// Serve the run live (Foxglove WebSocket) on this address; the
+    /// process must run the recorder.
+    pub live: Option<SocketAddr>,
 }
 
 /// Everything a WMR run produced.
@@ -61,6 +69,13 @@ pub struct WmrRunResult {
 pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
     let cfg = &opts.cfg;
     let role = opts.role;
+    let records = role.runs(Role::Recorder) && cfg.rt.rt.record;
+    // The live view only: the `--mcap` file is written after the run,
+    // from the report (`report::write_mcap`).
+    let sink = start_live(opts.live, records, role)?
+        .map(|live| TopicSink::empty(None, Some(live), &cfg.merged, BTreeMap::new()))
+        .transpose()
+        .map_err(|e| RunError::Recorder(format!("recorder: {e}")))?;
     let Launch {
         session,
         stop,
@@ -122,19 +137,24 @@ pub fn run(opts: &WmrRunOptions) -> Result<WmrRunResult, RunError> {
             )
         })
         .transpose()?;
-    let records = role.runs(Role::Recorder) && cfg.rt.rt.record;
     let recorder_stop = Arc::new(AtomicBool::new(false));
     let recorder = records
         .then(|| {
             let cfg = cfg.clone();
             let stop = recorder_stop.clone();
-            let keep = opts.keep_cores;
+            let opts = RecordOptions {
+                name: cfg.name.clone(),
+                origin_ns: start_ns,
+                end_ns,
+                keep_cores: opts.keep_cores,
+                sink,
+            };
             std::thread::Builder::new()
                 .name("tp-recorder".into())
                 .spawn(move || {
                     let node = open_node(&cfg.rt.rt.namespace, "recorder")
                         .map_err(|e| format!("recorder: {e}"))?;
-                    record(&node, &cfg.scenario, start_ns, end_ns, keep, &stop)
+                    record(&node, &cfg.scenario, opts, &stop)
                 })
                 .map_err(RunError::Spawn)
         })
