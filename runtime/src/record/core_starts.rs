@@ -124,8 +124,17 @@ impl CoreStarts {
             let held_at_start = held.parse().map_err(|_| bad(&k, held))?;
             let (k, lost) = get("frames_missing")?;
             let frames_missing = lost.parse().map_err(|_| bad(&k, lost))?;
+            // A force limit is a positive finite force: "NaN", "inf" or
+            // "-1" parse as floats and would rebuild a core no loop ran.
             let force_limit = match get("force_limit") {
-                Ok((k, f)) => Some(f.parse().map_err(|_| bad(&k, f))?),
+                Ok((k, f)) => Some(
+                    f.parse::<f64>()
+                        .ok()
+                        .filter(|x| x.is_finite() && *x > 0.0)
+                        .ok_or_else(|| {
+                            format!("`cores.{k}`: `{f}` is not a positive finite force")
+                        })?,
+                ),
                 Err(_) => None,
             };
             roles.insert(
@@ -199,6 +208,17 @@ mod tests {
             e.contains("wmr_slave.held_at_start") && e.contains("yes"),
             "{e}"
         );
+        m.insert("wmr_slave.held_at_start".into(), "true".into());
+        for f in ["NaN", "inf", "-1", "0"] {
+            m.insert("haptic_master.force_limit".into(), f.into());
+            let e = CoreStarts::from_metadata(&m).unwrap_err();
+            assert!(
+                e.contains("haptic_master.force_limit") && e.contains(f),
+                "{e}"
+            );
+        }
+        m.insert("haptic_master.force_limit".into(), "3.5".into());
+        assert!(CoreStarts::from_metadata(&m).is_ok());
         m.remove("wmr_slave.held_at_start");
         let e = CoreStarts::from_metadata(&m).unwrap_err();
         assert!(e.contains("missing"), "{e}");
