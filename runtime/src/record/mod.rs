@@ -11,6 +11,7 @@
 //! - [`run_trace`]: the trace and 3-D view of a `teleop run` recording.
 //! - [`progress`]: the progress of a `teleop run` on stderr.
 //! - [`tape`]: a `teleop sim` run's recorded inputs, for replay.
+//! - [`fields`]: a recorded JSON message's numbers read back exactly.
 //! - [`core_frames`]: the cores' tick frames (`core/ROLE`) a `teleop run`
 //!   recorder drains to binary channels, for replay through fresh cores.
 //! - [`core_starts`]: the `cores` record, how each recorded core was built
@@ -18,6 +19,7 @@
 
 pub mod core_frames;
 pub mod core_starts;
+pub mod fields;
 pub mod figures;
 pub mod foxglove;
 pub mod json;

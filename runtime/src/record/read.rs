@@ -74,39 +74,17 @@ pub struct Recorded {
     pub trace: Trace,
 }
 
-/// One flat JSON object of numbers (`null` is NaN) as written by
-/// serde_json, parsed with `str::parse::<f64>` so every value comes back
-/// as the very `f64` written (serde_json's own parser may be one ulp
-/// off without its `float_roundtrip` feature). `None` if it is anything
-/// else.
-pub fn parse_row(text: &str) -> Option<BTreeMap<&str, f64>> {
-    let body = text.trim().strip_prefix('{')?.strip_suffix('}')?.trim();
-    let mut out = BTreeMap::new();
-    let mut rest = body;
-    while !rest.is_empty() {
-        let r = rest.strip_prefix('"')?;
-        let end = r.find('"')?;
-        let key = &r[..end];
-        if key.contains('\\') {
-            return None;
-        }
-        let r = r[end + 1..].trim_start().strip_prefix(':')?.trim_start();
-        let stop = r.find(',').unwrap_or(r.len());
-        let tok = r[..stop].trim();
-        let v = if tok == "null" {
-            f64::NAN
-        } else if tok.starts_with(|c: char| c == '-' || c.is_ascii_digit()) {
-            tok.parse().ok()?
-        } else {
-            return None;
-        };
-        out.insert(key, v);
-        rest = r[stop..].strip_prefix(',').unwrap_or("").trim_start();
-        if stop < r.len() && rest.is_empty() {
-            return None;
-        }
-    }
-    Some(out)
+/// One flat JSON object of numbers (`null` is NaN), every value the very
+/// `f64` written (serde_json's `float_roundtrip`). `None` if it is
+/// anything else.
+pub fn parse_row(text: &str) -> Option<BTreeMap<String, f64>> {
+    let m: serde_json::Map<String, serde_json::Value> = serde_json::from_str(text).ok()?;
+    m.into_iter()
+        .map(|(k, v)| match v {
+            serde_json::Value::Null => Some((k, f64::NAN)),
+            v => v.as_f64().map(|x| (k, x)),
+        })
+        .collect()
 }
 
 /// `(name, unit)` per column in order, from the `trace` metadata, else
@@ -228,6 +206,8 @@ mod tests {
             123456.789,
             f64::MIN_POSITIVE,
             0.0,
+            // One ulp off without serde_json's float_roundtrip.
+            1.0715660391465826e-75,
         ];
         for x in xs {
             let text = serde_json::json!({"t": x, "y": f64::NAN}).to_string();

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use serde_json::{Value, json};
 use teleop_sim::tape::{LinkSummary, StepInputs, Tape, TapeFrame};
 
-use crate::replay::json_tokens::Fields;
+use super::fields::Fields;
 
 /// The channel of the recorded inputs.
 pub const TAPE_TOPIC: &str = "sim/inputs";

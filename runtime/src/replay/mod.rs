@@ -11,5 +11,4 @@
 //! message compared.
 
 pub mod cores;
-pub mod json_tokens;
 pub mod sim;
