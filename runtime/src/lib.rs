@@ -16,6 +16,8 @@
 //! - [`run`]: roles, threads or processes, the recorder and the report of
 //!   `teleop run`.
 //! - [`live`]: the Foxglove WebSocket live view of `teleop run --live`.
+//! - [`logging`]: the process's `tracing` log (teleop, Zenoh, iceoryx2),
+//!   `--log` / `RUST_LOG`, journald-friendly under systemd.
 //! - [`record`], [`replay`]: MCAP recordings, `teleop plot`, and the
 //!   determinism contract of `teleop replay`.
 
@@ -23,6 +25,7 @@ pub mod config;
 pub mod executor;
 pub mod link;
 pub mod live;
+pub mod logging;
 pub mod loops;
 pub mod record;
 pub mod replay;

@@ -18,6 +18,10 @@ static ALLOCATOR: teleop_runtime::executor::pool::PoolAllocator =
 #[derive(Debug, Parser)]
 #[command(name = "teleop", version, about)]
 struct Cli {
+    /// Log levels (`tracing` filter: `debug`, `info,zenoh=debug`, ...);
+    /// default `RUST_LOG`, else teleop's info and the libraries' warnings.
+    #[arg(long, global = true, value_name = "FILTER")]
+    log: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -47,6 +51,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = teleop_runtime::logging::init(cli.log.as_deref()) {
+        eprintln!("teleop: {e}");
+        return ExitCode::from(2);
+    }
     match cli.command {
         Command::Sim(args) => cli::sim::run(args),
         Command::Run(args) => cli::run::run(args),

@@ -101,7 +101,7 @@ fn parse_duration(s: &str) -> Result<f64, String> {
 fn live_addr(live: bool, addr: Option<SocketAddr>) -> Option<SocketAddr> {
     match addr {
         Some(a) if !live::is_local(a) => {
-            eprintln!(
+            tracing::warn!(
                 "teleop run: --live-addr {a} is not a loopback address: whoever reaches this host on port {} sees the run",
                 a.port()
             );
@@ -118,7 +118,7 @@ pub fn run(args: RunArgs) -> ExitCode {
         Some(p) => match std::fs::read_to_string(p) {
             Ok(t) => Some(t),
             Err(e) => {
-                eprintln!("teleop run: cannot read config {}: {e}", p.display());
+                tracing::error!("teleop run: cannot read config {}: {e}", p.display());
                 return ExitCode::from(2);
             }
         },
@@ -127,14 +127,14 @@ pub fn run(args: RunArgs) -> ExitCode {
     let mut cfg = match AnyRunConfig::load(user.as_deref(), args.scenario.as_deref()) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("teleop run: {e}");
+            tracing::error!("teleop run: {e}");
             return ExitCode::from(2);
         }
     };
     if let Some(ns) = args.namespace.clone() {
         cfg.rt_mut().rt.namespace = ns;
         if let Err(e) = cfg.validate() {
-            eprintln!("teleop run: --namespace: {e}");
+            tracing::error!("teleop run: --namespace: {e}");
             return ExitCode::from(2);
         }
     }
@@ -150,7 +150,7 @@ pub fn run(args: RunArgs) -> ExitCode {
             t.zenoh.listen = args.listen.clone();
         }
         if let Err(e) = cfg.validate() {
-            eprintln!("teleop run: --link/--connect/--listen: {e}");
+            tracing::error!("teleop run: --link/--connect/--listen: {e}");
             return ExitCode::from(2);
         }
     }
@@ -160,7 +160,7 @@ pub fn run(args: RunArgs) -> ExitCode {
         AnyRunConfig::Wmr(c) => return wmr(args, c, duration),
     };
     let cfg = Arc::new(cfg);
-    eprintln!(
+    tracing::info!(
         "teleop run: role {}, {duration:.1} s, namespace `{}`",
         args.role.name(),
         cfg.rt.rt.namespace
@@ -176,17 +176,17 @@ pub fn run(args: RunArgs) -> ExitCode {
     let result = match run::run(&opts) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("teleop run: {e}");
+            tracing::error!("teleop run: {e}");
             return ExitCode::from(2);
         }
     };
     for r in report::refusals(&result.loops) {
-        eprintln!("teleop run: real-time setting refused, running on without it: {r}");
+        tracing::warn!("teleop run: real-time setting refused, running on without it: {r}");
     }
     let outcome = report::outcome(&cfg, &result);
     let dir = args.out;
     if let Err(e) = report::write(&dir, &cfg, &result, outcome.as_ref()) {
-        eprintln!("teleop run: writing {}: {e}", dir.display());
+        tracing::error!("teleop run: writing {}: {e}", dir.display());
         return ExitCode::from(2);
     }
     println!(
@@ -210,7 +210,7 @@ pub fn run(args: RunArgs) -> ExitCode {
     print!("{}", report::deadline_table(&result.loops));
     if let Some(e) = mcap_error {
         // The report above is complete; the recording is not.
-        eprintln!("teleop run: {e}");
+        tracing::error!("teleop run: {e}");
         return ExitCode::from(2);
     }
     let Some(o) = outcome else {
@@ -236,7 +236,7 @@ fn print_checks(summary: &Summary) -> ExitCode {
     if o.all_passed() {
         ExitCode::SUCCESS
     } else {
-        eprintln!("teleop run: failing checks (see summary.json)");
+        tracing::error!("teleop run: failing checks (see summary.json)");
         ExitCode::from(1)
     }
 }
@@ -244,7 +244,7 @@ fn print_checks(summary: &Summary) -> ExitCode {
 /// `teleop run` of a WMR scenario.
 fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
     let cfg = Arc::new(cfg);
-    eprintln!(
+    tracing::info!(
         "teleop run: `{}` ({:?}), role {}, {duration:.1} s, namespace `{}`",
         cfg.name,
         cfg.scenario.mode,
@@ -262,17 +262,17 @@ fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
     let result = match run_wmr(&opts) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("teleop run: {e}");
+            tracing::error!("teleop run: {e}");
             return ExitCode::from(2);
         }
     };
     for r in report::refusals(&result.loops) {
-        eprintln!("teleop run: real-time setting refused, running on without it: {r}");
+        tracing::warn!("teleop run: real-time setting refused, running on without it: {r}");
     }
     let wr = teleop_runtime::run::wmr::report::outcome(&cfg, &result);
     let dir = args.out;
     if let Err(e) = teleop_runtime::run::wmr::report::write(&dir, &cfg, &result, wr.as_ref()) {
-        eprintln!("teleop run: writing {}: {e}", dir.display());
+        tracing::error!("teleop run: writing {}: {e}", dir.display());
         return ExitCode::from(2);
     }
     println!(
@@ -290,7 +290,7 @@ fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
     print!("{}", report::deadline_table(&result.loops));
     let mut mcap_failed = false;
     if let (Some(p), None) = (&args.mcap, &wr) {
-        eprintln!(
+        tracing::error!(
             "teleop run: --mcap {}: role {} records nothing (the recorder runs with `--role all` or `recorder`)",
             p.display(),
             args.role.name()
@@ -301,7 +301,7 @@ fn wmr(args: RunArgs, cfg: WmrRunConfig, duration: f64) -> ExitCode {
         match teleop_runtime::run::wmr::report::write_mcap(p, &cfg, rec, o) {
             Ok(n) => println!("recording -> {} ({n} messages)", p.display()),
             Err(e) => {
-                eprintln!("teleop run: --mcap {}: {e}", p.display());
+                tracing::error!("teleop run: --mcap {}: {e}", p.display());
                 mcap_failed = true;
             }
         }

@@ -397,10 +397,10 @@ fn relay_loop(
             if !*quiet && gap > hold {
                 *quiet = true;
                 silences += 1;
-                eprintln!("{}", silence_notice(r.name(), gap));
+                tracing::warn!("{}", silence_notice(r.name(), gap));
             } else if *quiet && r.stats().delivered > before {
                 *quiet = false;
-                eprintln!(
+                tracing::info!(
                     "teleop link ({}): packets arrive again; the link re-engages only on the operator's deliberate action (the device button)",
                     r.name()
                 );

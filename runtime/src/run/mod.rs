@@ -278,7 +278,7 @@ pub(crate) fn start_live(
         .transpose()
         .map_err(RunError::Live)?;
     if let Some(l) = &live {
-        eprintln!(
+        tracing::info!(
             "teleop run: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)",
             l.local_addr()
         );

@@ -299,7 +299,9 @@ impl Recorder<'_> {
             && let Err(e) = s.write(sample)
         {
             let msg = format!("recorder: {e}");
-            eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
+            tracing::error!(
+                "teleop run: {msg}; MCAP recording stopped, the loops and the report go on"
+            );
             self.mcap_error = Some(msg);
         }
     }
@@ -313,7 +315,9 @@ impl Recorder<'_> {
             })
         {
             let msg = format!("recorder: {e}");
-            eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
+            tracing::error!(
+                "teleop run: {msg}; MCAP recording stopped, the loops and the report go on"
+            );
             self.mcap_error = Some(msg);
         }
     }
@@ -323,7 +327,9 @@ impl Recorder<'_> {
     fn drain_cores(&mut self, cores: &mut CoreChannels) {
         if let Err(e) = cores.drain(self.sink.as_mut()) {
             let msg = format!("recorder: {e}");
-            eprintln!("teleop run: {msg}; MCAP recording stopped, the loops and the report go on");
+            tracing::error!(
+                "teleop run: {msg}; MCAP recording stopped, the loops and the report go on"
+            );
             self.mcap_error = Some(msg);
         }
     }

@@ -429,7 +429,7 @@ impl Recorder<'_> {
     /// view ends, said once, and the recording goes on.
     fn sink_error(&mut self, r: Result<(), McapError>) {
         if let Err(e) = r {
-            eprintln!(
+            tracing::warn!(
                 "teleop run: recorder: {e}; live view stopped, the loops and the report go on"
             );
             self.live = None;
