@@ -26,7 +26,7 @@ pub mod codec;
 mod driver;
 
 #[cfg(test)]
-mod fake;
+pub(crate) mod fake;
 
 pub use driver::{
     ARCOS_WATCHDOG, ConfigError, Counters, DeviceName, MAX_NU, MAX_OMEGA, Pioneer, PioneerConfig,

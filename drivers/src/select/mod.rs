@@ -14,6 +14,13 @@
 //! [mocap]
 //! kind = "vicon"          # needs the cargo feature `vicon`
 //! body = "hummingbird"
+//!
+//! [base]
+//! kind = "pioneer"        # needs the cargo feature `pioneer`
+//! port = "/dev/ttyS0"
+//!
+//! [sonar]
+//! kind = "pioneer"        # the ring of the Pioneer base
 //! ```
 //!
 //! Every variant parses whatever features are compiled in, so a config is
@@ -22,16 +29,22 @@
 //! misspelt `kind` or an unknown key is a parse error naming it. `open`
 //! builds the driver (a `sim` backend opens its topics on the given node);
 //! the caller then runs the lifecycle (`configure`, `activate`, …) on the
-//! [`AnyHaptic`] / [`AnyUav`] / [`AnyMocap`], which implement the device
-//! traits by dispatch. Swapping a simulated backend for a real one is a
+//! [`AnyHaptic`] / [`AnyUav`] / [`AnyMocap`] / [`AnyBase`], which
+//! implement the device traits by dispatch. The WMR's base and sonar ring
+//! are one [`AnyBase`], both `MobileBase` and `RangeFinder` (a Pioneer's
+//! ring is read from the base's own SIPs). Swapping a simulated backend for a real one is a
 //! config change plus a cargo feature.
 
+mod base;
 mod haptic;
 mod mocap;
+mod sonar;
 mod uav;
 
+pub use base::{AnyBase, AnyBaseError, BaseBackend};
 pub use haptic::{AnyHaptic, AnyHapticError, HapticBackend};
 pub use mocap::{AnyMocap, AnyMocapError, MocapBackend};
+pub use sonar::SonarBackend;
 pub use uav::{AnyUav, AnyUavError, MavlinkAutopilot, UavBackend};
 
 use core::fmt;
@@ -51,6 +64,10 @@ pub struct Backends {
     pub uav: UavBackend,
     /// The motion-capture system.
     pub mocap: MocapBackend,
+    /// The wheeled robot (WMR runs).
+    pub base: BaseBackend,
+    /// The WMR's sonar ring.
+    pub sonar: SonarBackend,
 }
 
 /// A backend could not be opened.
@@ -136,7 +153,10 @@ pub(crate) fn positive_opt(field: &'static str, v: Option<f64>) -> Result<(), Pa
 mod tests {
     use super::*;
     use crate::hil::testutil::nodes;
-    use crate::{Error, ErrorKind, HapticDevice, Lifecycle, MotionCapture, Uav};
+    use crate::{
+        BaseMode, Error, ErrorKind, HapticDevice, Lifecycle, MobileBase, MotionCapture,
+        RangeFinder, Uav,
+    };
 
     fn parse(text: &str) -> Result<Backends, String> {
         toml::from_str::<Backends>(text).map_err(|e| e.to_string())
@@ -264,6 +284,21 @@ mod tests {
         h.finalize().unwrap();
         u.finalize().unwrap();
         m.finalize().unwrap();
+        // The WMR's base and ring: one object, both traits.
+        let mut w = b.base.open(&b.sonar, &node, BaseMode::Kinematic).unwrap();
+        assert_eq!(w.backend(), "sim");
+        w.start(|_| panic!("a sim base needs no clock")).unwrap();
+        assert_eq!(w.state(), crate::State::Active);
+        assert_eq!(
+            MobileBase::read(&mut w, 1.0, 0.002).unwrap_err().kind(),
+            ErrorKind::Disconnected
+        );
+        assert_eq!(
+            RangeFinder::read(&mut w, 1.0, 0.002).unwrap_err().kind(),
+            ErrorKind::Disconnected
+        );
+        assert_eq!(RangeFinder::limits(&w).max, 6.45);
+        w.finalize().unwrap();
         // Finalizing leaves the ports open until the device is dropped; a
         // second haptic device at once is refused: `haptic/force` takes one
         // publisher.
@@ -288,6 +323,24 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "backend `asctec` for the UAV needs the cargo feature `asctec` (build with --features real)"
+        );
+    }
+
+    #[cfg(not(feature = "pioneer"))]
+    #[test]
+    fn a_pioneer_without_its_feature_is_a_clear_error() {
+        let (node, _plant) = nodes("select-missing-pioneer");
+        let b = parse(
+            "[base]\nkind = \"pioneer\"\nport = \"/dev/ttyS0\"\n[sonar]\nkind = \"pioneer\"\n",
+        )
+        .unwrap();
+        let e = b
+            .base
+            .open(&b.sonar, &node, BaseMode::Kinematic)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "backend `pioneer` for the WMR base needs the cargo feature `pioneer` (build with --features real)"
         );
     }
 
