@@ -4,7 +4,7 @@
 use serde::Deserialize;
 
 use super::ConfigError;
-use teleop_drivers::select::{HapticBackend, UavBackend};
+use teleop_drivers::select::{BaseBackend, HapticBackend, UavBackend};
 
 /// The loops a stall can be injected into.
 pub const STALL_LOOPS: [&str; 4] = ["plant", "master", "virtual_point", "flight"];
@@ -47,7 +47,12 @@ impl FaultsSection {
     /// Every stall checked (its index in the key path). A stall is refused
     /// unless the haptic device and the vehicle are the simulated ones: a
     /// stalled servo holds or drops a real force on a person's hand.
-    pub fn validate(&self, haptic: &HapticBackend, uav: &UavBackend) -> Result<(), ConfigError> {
+    pub fn validate(
+        &self,
+        haptic: &HapticBackend,
+        uav: &UavBackend,
+        base: &BaseBackend,
+    ) -> Result<(), ConfigError> {
         for (i, s) in self.stall.iter().enumerate() {
             let err = |k: &str, m: String| Err(ConfigError(format!("`faults.stall[{i}]{k}`: {m}")));
             if !STALL_LOOPS.contains(&s.loop_name.as_str()) {
@@ -65,11 +70,14 @@ impl FaultsSection {
                     format!("{} must be within (0, {MAX_STALL_MS}] ms", s.ms),
                 );
             }
-            if !matches!(haptic, HapticBackend::Sim(_)) || !matches!(uav, UavBackend::Sim(_)) {
+            if !matches!(haptic, HapticBackend::Sim(_))
+                || !matches!(uav, UavBackend::Sim(_))
+                || !matches!(base, BaseBackend::Sim(_))
+            {
                 return err(
                     "",
                     "stalls are injected only with the simulated devices \
-                     (backends.haptic and backends.uav kind = \"sim\")"
+                     (backends.haptic, backends.uav and backends.base kind = \"sim\")"
                         .into(),
                 );
             }

@@ -11,8 +11,9 @@ mod transport;
 mod wmr;
 
 use serde::Deserialize;
-use teleop_drivers::hil::{HilBaseConfig, HilRangesConfig};
-use teleop_drivers::select::{HapticBackend, MocapBackend, UavBackend};
+use teleop_drivers::select::{
+    BaseBackend, HapticBackend, MocapBackend, OpenBackendError, SonarBackend, UavBackend,
+};
 use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::{invalid, merge};
 use teleop_sim::scenario::uav::teleop::{self, Config as Scenario};
@@ -111,10 +112,12 @@ pub struct Backends {
     pub uav: UavBackend,
     /// The motion-capture system.
     pub mocap: MocapBackend,
-    /// The wheeled robot (the plant's, over `wmr/odometry` and `wmr/cmd`).
-    pub base: HilBaseConfig,
-    /// The WMR's sonar ring (the plant's, over `wmr/sonar`).
-    pub sonar: HilRangesConfig,
+    /// The wheeled robot: the plant's (`sim`, over `wmr/odometry` and
+    /// `wmr/cmd`) or a Pioneer 3-DX on a serial port (`pioneer`).
+    pub base: BaseBackend,
+    /// The WMR's sonar ring: the plant's (`sim`, over `wmr/sonar`) or the
+    /// Pioneer base's own (`pioneer`).
+    pub sonar: SonarBackend,
 }
 
 /// The real-time part of a run's config.
@@ -237,6 +240,25 @@ impl RunConfig {
     }
 }
 
+/// A WMR backend's refusal, with the key's path (`backends.base.max_nu`,
+/// `backends.sonar.kind`).
+fn backend_error(e: &OpenBackendError) -> ConfigError {
+    let (section, field, why) = match e {
+        OpenBackendError::Config { device, error, .. } => (*device, error.field, error.reason),
+        OpenBackendError::Sim {
+            device,
+            error: teleop_drivers::hil::HilOpenError::Config(error),
+        } => (*device, error.field, error.reason),
+        _ => return ConfigError(format!("`backends`: {e}")),
+    };
+    let section = if section.contains("sonar") {
+        "backends.sonar"
+    } else {
+        "backends.base"
+    };
+    ConfigError(format!("`{section}.{field}`: {why}"))
+}
+
 /// A loop period within `[1e-5, 1] s`, else an error naming `key`.
 pub(crate) fn period(key: &str, p: f64) -> Result<(), ConfigError> {
     if p.is_finite() && (1e-5..=1.0).contains(&p) {
@@ -294,14 +316,10 @@ impl RtPart {
                 "`rt.storage_tolerance`: must be finite and >= 0".into(),
             ));
         }
-        let v = |section: &str, r: Result<(), teleop_control::ParamError>| {
-            r.map_err(|e| ConfigError::from(invalid(section, e)))
-        };
-        v("backends.base", self.backends.base.validate())?;
-        v("backends.sonar", self.backends.sonar.validate())?;
-        self.transport.validate()?;
         let b = &self.backends;
-        self.faults.validate(&b.haptic, &b.uav)?;
+        b.base.validate(&b.sonar).map_err(|e| backend_error(&e))?;
+        self.transport.validate()?;
+        self.faults.validate(&b.haptic, &b.uav, &b.base)?;
         Ok(())
     }
 }

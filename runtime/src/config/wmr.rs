@@ -3,6 +3,8 @@
 //! the scenario's own file (`scenarios/wmr_*.toml`), so a WMR scenario
 //! runs unchanged in `teleop sim` and `teleop run`.
 
+use teleop_control::wmr::WmrMode;
+use teleop_drivers::traits::BaseMode;
 use teleop_sim::scenario::config::invalid;
 use teleop_sim::scenario::wmr::teleop::Config as WmrScenario;
 use teleop_sim::scenario::{self, ScenarioInfo};
@@ -118,6 +120,16 @@ impl AnyRunConfig {
     }
 }
 
+/// The mode as a scenario file spells it.
+fn mode_name(m: WmrMode) -> &'static str {
+    match m {
+        WmrMode::DynamicHeading => "dynamic_heading",
+        WmrMode::DynamicRate => "dynamic_rate",
+        WmrMode::KinematicHeading => "kinematic_heading",
+        WmrMode::KinematicRate => "kinematic_rate",
+    }
+}
+
 /// The documented default of a run of scenario `name`, as `teleop config
 /// --default --scenario NAME` prints it: the scenario's file, then the rt
 /// part naming it.
@@ -161,6 +173,15 @@ impl WmrRunConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.rt.validate()?;
         let s = &self.scenario;
+        let base = &self.rt.backends.base;
+        if s.mode.is_dynamic() && base.check_mode(BaseMode::Dynamic).is_err() {
+            return Err(ConfigError(format!(
+                "`backends.base.kind`: {:?} takes velocity commands (ν, ω) only, but scenario `{}` runs the dynamic mode `mode = {:?}` (force, torque): run a kinematic scenario (`mode = \"kinematic_heading\"` or `\"kinematic_rate\"`, e.g. wmr_fig5_12_kin_heading_short) or `kind = \"sim\"`",
+                base.kind(),
+                self.name,
+                mode_name(s.mode),
+            )));
+        }
         period("loops.master", s.loops.master)?;
         period("loops.slave", s.loops.slave)?;
         let v = |section: &str, r: Result<(), teleop_control::ParamError>| {
@@ -186,6 +207,145 @@ impl WmrRunConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use teleop_drivers::hil::{HilBaseConfig, HilRangesConfig};
+    use teleop_drivers::select::{BaseBackend, SonarBackend};
+
+    fn wmr(user: &str, scenario: &str) -> Result<WmrRunConfig, String> {
+        match AnyRunConfig::load(Some(user), Some(scenario)) {
+            Ok(AnyRunConfig::Wmr(w)) => Ok(w),
+            Ok(AnyRunConfig::Uav(_)) => panic!("not a WMR run"),
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
+    const PIONEER: &str = "[backends.base]\nkind = \"pioneer\"\nport = \"/dev/ttyUSB0\"\n";
+    const RING: &str = "[backends.sonar]\nkind = \"pioneer\"\n";
+
+    #[test]
+    fn the_wmr_backends_default_to_sim_and_old_files_still_load() {
+        let w = wmr("", "wmr_fig5_6_eight_short").unwrap();
+        assert_eq!(
+            w.rt.backends.base,
+            BaseBackend::Sim(HilBaseConfig::default())
+        );
+        assert_eq!(
+            w.rt.backends.sonar,
+            SonarBackend::Sim(HilRangesConfig::default())
+        );
+        // A file written before `kind` existed: still the sim backends.
+        let w = wmr(
+            "[backends.base]\ntimeout = 0.05\n[backends.sonar]\nmax_range = 5.0\n",
+            "wmr_fig5_6_eight_short",
+        )
+        .unwrap();
+        let (BaseBackend::Sim(b), SonarBackend::Sim(s)) =
+            (&w.rt.backends.base, &w.rt.backends.sonar)
+        else {
+            panic!("{:?}", w.rt.backends)
+        };
+        assert_eq!((b.timeout, b.max_force), (0.05, 150.0));
+        assert_eq!((s.max_range, s.min_range), (5.0, 0.15));
+        let e = wmr(
+            "[backends.base]\ntimeout = -1.0\n",
+            "wmr_fig5_6_eight_short",
+        )
+        .unwrap_err();
+        assert!(e.contains("`backends.base.timeout`"), "{e}");
+        let e = wmr(
+            "[backends.sonar]\nmin_range = 7.0\n",
+            "wmr_fig5_6_eight_short",
+        )
+        .unwrap_err();
+        assert!(e.contains("`backends.sonar.max_range`"), "{e}");
+    }
+
+    #[test]
+    fn a_pioneer_base_parses_for_kinematic_scenarios() {
+        let w = wmr(
+            &format!("{PIONEER}baud = 19200\nmax_nu = 0.5\n{RING}sensors = [[6], [3, 4], [1]]\n"),
+            "wmr_fig5_12_kin_heading_short",
+        )
+        .unwrap();
+        let BaseBackend::Pioneer {
+            port,
+            baud,
+            max_nu,
+            silence,
+            ..
+        } = &w.rt.backends.base
+        else {
+            panic!("{:?}", w.rt.backends.base)
+        };
+        assert_eq!(
+            (port.as_str(), *baud, *max_nu, *silence),
+            ("/dev/ttyUSB0", 19200, Some(0.5), None)
+        );
+        let SonarBackend::Pioneer { sensors, .. } = &w.rt.backends.sonar else {
+            panic!("{:?}", w.rt.backends.sonar)
+        };
+        assert_eq!(sensors.as_ref().unwrap()[1], vec![3, 4]);
+        // The defaults: 9600 baud.
+        let w = wmr(&format!("{PIONEER}{RING}"), "wmr_fig5_14_kin_rate_short").unwrap();
+        assert!(matches!(
+            w.rt.backends.base,
+            BaseBackend::Pioneer { baud: 9600, .. }
+        ));
+        let e = wmr(
+            &format!("{PIONEER}prot = 1\n{RING}"),
+            "wmr_fig5_12_kin_heading_short",
+        )
+        .unwrap_err();
+        assert!(e.contains("prot"), "{e}");
+        let e = wmr(
+            "[backends.base]\nkind = \"pioneer\"\n",
+            "wmr_fig5_12_kin_heading_short",
+        )
+        .unwrap_err();
+        assert!(e.contains("backends.base") && e.contains("port"), "{e}");
+        #[cfg(feature = "real")]
+        {
+            let e = wmr(
+                &format!("{PIONEER}max_nu = 3.0\n{RING}"),
+                "wmr_fig5_12_kin_heading_short",
+            )
+            .unwrap_err();
+            assert!(e.contains("`backends.base.max_nu`"), "{e}");
+            let e = wmr(
+                &format!("{PIONEER}{RING}sensors = [[5], [], [2]]\n"),
+                "wmr_fig5_12_kin_heading_short",
+            )
+            .unwrap_err();
+            assert!(e.contains("`backends.sonar.sensors`"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_pioneer_in_a_dynamic_mode_or_with_the_wrong_ring_is_refused() {
+        for (scenario, mode) in [
+            ("wmr_fig5_6_eight_short", "dynamic_heading"),
+            ("wmr_fig5_9_rate_short", "dynamic_rate"),
+        ] {
+            let e = wmr(&format!("{PIONEER}{RING}"), scenario).unwrap_err();
+            assert!(
+                e.contains("`backends.base.kind`")
+                    && e.contains("\"pioneer\"")
+                    && e.contains(scenario)
+                    && e.contains(mode),
+                "{e}"
+            );
+        }
+        let e = wmr(RING, "wmr_fig5_12_kin_heading_short").unwrap_err();
+        assert!(
+            e.contains("`backends.sonar.kind`")
+                && e.contains("needs [backends.base] kind = \"pioneer\""),
+            "{e}"
+        );
+        let e = wmr(PIONEER, "wmr_fig5_12_kin_heading_short").unwrap_err();
+        assert!(
+            e.contains("`backends.sonar.kind`") && e.contains("the plant's sonars"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn a_wmr_scenario_loads_by_name_and_by_file() {

@@ -1,6 +1,9 @@
 //! The WMR slave loop (500 Hz, §5.1): odometry through [`MobileBase`],
 //! the three sonars through [`RangeFinder`] (a fresh reading only at the
-//! sensors' own rate), the `q(k)` packets, [`WmrSlaveCore::tick`] (the
+//! sensors' own rate), both of one device (the base and its ring:
+//! [`AnyBase`](teleop_drivers::select::AnyBase) in `teleop run`, whose
+//! Pioneer reads both from one serial port, so the loop owns the one
+//! driver and needs no lock), the `q(k)` packets, [`WmrSlaveCore::tick`] (the
 //! laws (3.7), (3.9), (3.25), (3.31), (3.33), (3.44), the obstacle force
 //! δ from the ranges, the heading PSPM, the watchdog and the stops on
 //! silence), the command back to the base, the feedback out and the
@@ -45,10 +48,9 @@ pub struct WmrSlavePorts {
     pub frames: CoreFrames<WmrSlaveCore>,
 }
 
-/// The WMR slave loop over a base `B` and a sonar ring `R`.
-pub struct WmrSlaveLoop<B: MobileBase, R: RangeFinder> {
-    base: B,
-    sonar: R,
+/// The WMR slave loop over a base `D` that is also its sonar ring.
+pub struct WmrSlaveLoop<D: MobileBase + RangeFinder> {
+    device: D,
     core: WmrSlaveCore,
     up: LinkReceiver,
     out: WmrSlavePorts,
@@ -62,10 +64,11 @@ pub struct WmrSlaveLoop<B: MobileBase, R: RangeFinder> {
     counts: WmrSlaveCounts,
 }
 
-impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
+impl<D: MobileBase + RangeFinder> WmrSlaveLoop<D> {
     /// The loop around `core` (built by
     /// [`slave_core`](teleop_sim::scenario::wmr::teleop::slave_core), as
-    /// the simulator's and replay's) on an active `base` and `sonar`, the
+    /// the simulator's and replay's) on an active `device` (the base and
+    /// its sonar ring), the
     /// `q(k)` link `up` and its publishers; `inertia`: the robot's yaw
     /// inertia (its `½Iω²` is part of `V_ω` in (3.14); 0 for the kinematic
     /// robot) \[kg m²\]; its packets in this process's `session`.
@@ -73,15 +76,13 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
     pub fn new(
         core: WmrSlaveCore,
         inertia: f64,
-        base: B,
-        sonar: R,
+        device: D,
         up: LinkReceiver,
         out: WmrSlavePorts,
         session: u64,
     ) -> Self {
         Self {
-            base,
-            sonar,
+            device,
             core,
             up,
             out,
@@ -99,7 +100,7 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`), `dt` after
     /// the last.
     pub fn tick(&mut self, t: f64, dt: f64) {
-        let odometry = self.base.read(t, dt).ok();
+        let odometry = MobileBase::read(&mut self.device, t, dt).ok();
         if odometry.is_none() {
             self.counts.bad_readings += 1;
         }
@@ -108,9 +109,9 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
             omega: o.omega,
             phi: o.phi,
         });
-        self.inputs.ranges = match self.sonar.read(t, dt) {
+        self.inputs.ranges = match RangeFinder::read(&mut self.device, t, dt) {
             Ok(true) => {
-                let r = self.sonar.ranges();
+                let r = self.device.ranges();
                 match (r.first(), r.get(1), r.get(2)) {
                     (Some(Some(a)), Some(Some(b)), Some(Some(c))) => {
                         self.counts.sonar_readings += 1;
@@ -151,7 +152,11 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
                 self.counts.sent += 1;
             }
         }
-        if self.base.write(t, dt, &base_command(&out.command)).is_err() {
+        if self
+            .device
+            .write(t, dt, &base_command(&out.command))
+            .is_err()
+        {
             self.counts.write_errors += 1;
         }
         let st = &out.state;
@@ -185,9 +190,9 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
         );
     }
 
-    /// The robot stopped and the devices deactivated.
+    /// The robot stopped, the device deactivated and finalized.
     pub fn safe_stop(&mut self, t: f64) {
-        let stop = match self.base.mode() {
+        let stop = match self.device.mode() {
             teleop_drivers::traits::BaseMode::Dynamic => BaseCommand::Dynamic {
                 force: 0.0,
                 torque: 0.0,
@@ -197,9 +202,10 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
                 omega: 0.0,
             },
         };
-        let _ = self.base.write(t, 1e-3, &stop);
-        let _ = self.base.deactivate();
-        let _ = self.sonar.deactivate();
+        let _ = self.device.write(t, 1e-3, &stop);
+        let _ = self.device.deactivate();
+        // A Pioneer: motors off, then `CLOSE` and the port closed.
+        let _ = self.device.finalize();
     }
 
     /// The law (for the report).

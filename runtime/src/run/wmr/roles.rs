@@ -3,9 +3,7 @@
 
 use std::sync::Arc;
 
-use teleop_drivers::hil::{BaseOverTopics, RangesOverTopics};
-use teleop_drivers::lifecycle::Lifecycle;
-use teleop_drivers::select::AnyHaptic;
+use teleop_drivers::select::{AnyBase, AnyHaptic};
 use teleop_drivers::traits::{BaseMode, HapticDevice};
 use teleop_link::wire::{Direction, SampleKind};
 use teleop_roles::Nanos;
@@ -13,6 +11,7 @@ use teleop_sim::scenario::wmr::teleop::{master_core, slave_core};
 use teleop_topics::{Node, streams};
 
 use crate::config::WmrRunConfig;
+use crate::executor::{Clock, MonotonicClock};
 use crate::link::{LinkReceiver, ReceiverCounts};
 use crate::loops::core_frames::CoreFrames;
 use crate::loops::wmr_master::{WmrMasterCounts, WmrMasterLoop, WmrMasterPorts};
@@ -137,7 +136,7 @@ pub struct WmrSlaveSummary {
     pub frames_lost: u64,
 }
 
-impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
+impl RtLoop for WmrSlaveLoop<AnyBase> {
     type Summary = WmrSlaveSummary;
     fn tick(&mut self, t: f64, dt: f64) {
         WmrSlaveLoop::tick(self, t, dt);
@@ -157,11 +156,16 @@ impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
     }
 }
 
-/// The WMR slave loop on the plant's robot and sonars.
-pub type Slave = WmrSlaveLoop<BaseOverTopics, RangesOverTopics>;
+/// The WMR slave loop on the configured base and its sonar ring.
+pub type Slave = WmrSlaveLoop<AnyBase>;
 
-/// Build the WMR slave on the HIL base and sonar ring; `held`: it starts
-/// in its hold state, awaiting the operator's re-engage.
+/// Build the WMR slave on the configured base and sonar ring
+/// (`[backends.base]`, `[backends.sonar]`), configured and activated: the
+/// plant's over topics at once, a Pioneer after its handshake on the
+/// serial port (driven here on `CLOCK_MONOTONIC`, before the first tick;
+/// no answer within its `connect_timeout` is an error naming the port,
+/// which ends the run). `held`: it starts in its hold state, awaiting the
+/// operator's re-engage.
 pub fn slave(
     cfg: Arc<WmrRunConfig>,
     held: bool,
@@ -175,12 +179,10 @@ pub fn slave(
         } else {
             BaseMode::Kinematic
         };
-        let mut base = BaseOverTopics::new(node, mode, &b.base).map_err(e("backends.base"))?;
-        base.configure().map_err(e("base"))?;
-        base.activate().map_err(e("base"))?;
-        let mut sonar = RangesOverTopics::new(node, &b.sonar).map_err(e("backends.sonar"))?;
-        sonar.configure().map_err(e("sonar"))?;
-        sonar.activate().map_err(e("sonar"))?;
+        let mut device = b
+            .base
+            .open(&b.sonar, node, mode)
+            .map_err(e("backends.base"))?;
         let up = LinkReceiver::new(
             node.subscriber(&streams::SLAVE_FROM_MASTER)
                 .map_err(e("slave"))?,
@@ -212,8 +214,16 @@ pub fn slave(
         } else {
             0.0
         };
-        Ok(WmrSlaveLoop::new(
-            core, inertia, base, sonar, up, ports, session,
-        ))
+        // Last: once started, a Pioneer's motors are on (at zero velocity).
+        let clock = MonotonicClock::new();
+        device
+            .start(|_| {
+                // Between the handshake's reads: its answers take a few ms
+                // on the wire (9600 baud).
+                std::thread::sleep(std::time::Duration::from_millis(2));
+                Nanos(clock.now()).secs()
+            })
+            .map_err(e("base"))?;
+        Ok(WmrSlaveLoop::new(core, inertia, device, up, ports, session))
     }
 }
