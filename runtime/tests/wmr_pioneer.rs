@@ -278,3 +278,37 @@ fn a_port_where_no_robot_answers_fails_the_slave_naming_it() {
         .expect("no such port");
     assert!(e.contains("/dev/teleop-no-such-pioneer"), "{e}");
 }
+
+/// Not a check: a robot for a manual `teleop run --role slave` (run with
+/// `-- --ignored --nocapture serve`; it prints the port to put in
+/// `[backends.base] port` and answers for `TELEOP_SERVE_SECONDS`, 30 by
+/// default, then prints what it received).
+#[test]
+#[ignore]
+fn serve_a_responder_for_a_manual_run() {
+    let (port, path) = pty();
+    let robot = Arc::new(Mutex::new(Robot::default()));
+    let stop = Arc::new(AtomicBool::new(false));
+    let peer = responder(port, robot.clone(), stop.clone());
+    // Keep the slave end open too: the master end reads EIO while no
+    // process has it open (between two runs).
+    let _hold = File::options().read(true).write(true).open(&path).unwrap();
+    println!("port = \"{path}\"");
+    let secs = std::env::var("TELEOP_SERVE_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(30);
+    std::thread::sleep(Duration::from_secs(secs));
+    stop.store(true, Ordering::Relaxed);
+    peer.join().unwrap();
+    let r = robot.lock().unwrap();
+    let codes: Vec<u8> = r.received.iter().map(|c| c.code).collect();
+    println!(
+        "received {} commands: first {:?}, last {:?}; VEL 0 x{}, motors {}",
+        r.received.len(),
+        &codes[..codes.len().min(8)],
+        r.received.last(),
+        r.received.iter().filter(|&&c| c == Command::vel(0)).count(),
+        r.motors
+    );
+}
