@@ -113,6 +113,12 @@ impl PeerLink {
         &self.sessions
     }
 
+    /// The side was restarted: it started awaiting the operator's
+    /// re-engage.
+    pub fn held_at_start(&self) -> bool {
+        self.held_at_start
+    }
+
     /// Whether any packet of the peer was accepted yet.
     pub fn heard(&self) -> bool {
         self.watchdog.is_some()

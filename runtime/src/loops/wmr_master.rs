@@ -184,6 +184,16 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
         self.core.counts()
     }
 
+    /// The slave's sessions and the watchdog.
+    pub fn peer(&self) -> &teleop_roles::peer::PeerLink {
+        self.core.peer()
+    }
+
+    /// This process's session (its packets carry it).
+    pub fn session(&self) -> u64 {
+        self.session
+    }
+
     /// The counts so far.
     pub fn counts(&self) -> WmrMasterCounts {
         self.counts

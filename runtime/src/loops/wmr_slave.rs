@@ -212,6 +212,16 @@ impl<B: MobileBase, R: RangeFinder> WmrSlaveLoop<B, R> {
         self.core.counts()
     }
 
+    /// The master's sessions and the watchdog.
+    pub fn peer(&self) -> &teleop_roles::peer::PeerLink {
+        self.core.peer()
+    }
+
+    /// This process's session (its packets carry it).
+    pub fn session(&self) -> u64 {
+        self.session
+    }
+
     /// The counts so far.
     pub fn counts(&self) -> WmrSlaveCounts {
         self.counts

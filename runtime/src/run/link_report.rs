@@ -80,13 +80,24 @@ pub fn sessions_json(
             v
         })
         .collect();
+    let mut v = gate_json(own, sent, ledger.gate());
+    if let Some(m) = v.as_object_mut() {
+        m.insert("peer_sessions_seen".into(), ledger.sessions().into());
+        m.insert("rows_dropped".into(), ledger.dropped_rows().into());
+        m.insert("peers".into(), peers.into());
+    }
+    v
+}
+
+/// This process's own session and the packets it sent in it, and what a
+/// loop's session gate saw of the peer's: switches, packets of retired
+/// sessions refused (the part of [`sessions_json`] a side without a
+/// [`SessionLedger`] has, as the WMR's).
+pub fn gate_json(own: u64, sent: u64, gate: &teleop_link::SessionGate) -> Value {
     json!({
         "own": { "id": session_hex(own), "sent": sent },
-        "peer_sessions_seen": ledger.sessions(),
-        "switches": ledger.gate().switches(),
-        "retired_refused": ledger.gate().refused(),
-        "rows_dropped": ledger.dropped_rows(),
-        "peers": peers,
+        "switches": gate.switches(),
+        "retired_refused": gate.refused(),
     })
 }
 

@@ -11,7 +11,8 @@ use teleop_sim::scenario::Outcome;
 use teleop_sim::scenario::uav::teleop::{Tally, report};
 use teleop_sim::summary::PacketCounts;
 
-use super::{LoopRow, RunResult, link_report};
+use super::link::LinkSummary;
+use super::{LoopRow, Role, RunResult, link_report};
 use crate::config::RunConfig;
 use crate::executor::Outcome as RtOutcome;
 
@@ -293,7 +294,16 @@ pub fn write(
     std::fs::write(&p, md)?;
     written.push(p);
     let p = dir.join("loops.json");
-    std::fs::write(&p, loops_json(r))?;
+    let head = LoopsHead {
+        role: r.role,
+        session: r.session,
+        duration: r.duration,
+        interrupted: r.interrupted,
+        cleaned_dead_nodes: r.cleaned_dead_nodes,
+        loops: &r.loops,
+        link: r.link.as_ref(),
+    };
+    std::fs::write(&p, loops_json(&head, uav_counts(r)))?;
     written.push(p);
     let p = dir.join("config.toml");
     std::fs::write(&p, &cfg.merged)?;
@@ -332,9 +342,49 @@ pub fn diag_table(diag: &std::collections::BTreeMap<String, teleop_topics::LoopD
     t
 }
 
-fn loops_json(r: &RunResult) -> String {
-    let loops: Vec<serde_json::Value> = r
-        .loops
+/// What `loops.json` says of any run's process (UAV or WMR): its role,
+/// session, span, the loops' deadline figures and the link's relays.
+pub struct LoopsHead<'a> {
+    /// The role this process ran.
+    pub role: Role,
+    /// This process's session id.
+    pub session: u64,
+    /// Seconds the loops ran.
+    pub duration: f64,
+    /// Stopped by SIGINT/SIGTERM.
+    pub interrupted: bool,
+    /// Dead nodes cleaned when the loops' nodes were created.
+    pub cleaned_dead_nodes: u64,
+    /// The loops this process ran.
+    pub loops: &'a [LoopRow],
+    /// The relays' counts, if this process relayed.
+    pub link: Option<&'a LinkSummary>,
+}
+
+/// `loops.json`: the header of `head`, `counts` (each role's, by its
+/// key) with the link's added under `link`, the per-loop figures.
+pub fn loops_json(
+    head: &LoopsHead<'_>,
+    mut counts: serde_json::Map<String, serde_json::Value>,
+) -> String {
+    if let Some(l) = head.link {
+        counts.insert("link".into(), link_json(l));
+    }
+    serde_json::to_string_pretty(&serde_json::json!({
+        "counts": counts,
+        "role": head.role.name(),
+        "session": link_report::session_hex(head.session),
+        "duration_s": head.duration,
+        "interrupted": head.interrupted,
+        "cleaned_dead_nodes": head.cleaned_dead_nodes,
+        "loops": loop_rows_json(head.loops),
+    }))
+    .unwrap_or_default()
+}
+
+/// Each loop's deadline figures, allocations and refused rt settings.
+fn loop_rows_json(loops: &[LoopRow]) -> Vec<serde_json::Value> {
+    loops
         .iter()
         .map(|l| {
             let st = &l.report.stats;
@@ -358,7 +408,37 @@ fn loops_json(r: &RunResult) -> String {
                 "system_allocations": l.allocations.system,
             })
         })
+        .collect()
+}
+
+/// The relays' counts: transport, silences, each relay's fates.
+fn link_json(l: &LinkSummary) -> serde_json::Value {
+    let relays: serde_json::Map<String, serde_json::Value> = l
+        .relays
+        .iter()
+        .map(|(n, s)| {
+            (
+                (*n).to_owned(),
+                serde_json::json!({
+                    "taken": s.taken, "encode_refused": s.encode_refused, "sent": s.sent,
+                    "send_failed": s.send_failed, "source_overrun": s.source_overrun,
+                    "received": s.received, "cut": s.cut, "delivered": s.delivered,
+                    "publish_failed": s.publish_failed, "lost": s.transport.lost,
+                    "duplicated": s.transport.duplicated, "oversize": s.transport.oversize,
+                    "longest_gap_s": s.longest_gap,
+                }),
+            )
+        })
         .collect();
+    serde_json::json!({
+        "transport": l.kind.map(|k| k.name()),
+        "silences": l.silences,
+        "relays": relays,
+    })
+}
+
+/// The UAV roles' counts of `loops.json`.
+fn uav_counts(r: &RunResult) -> serde_json::Map<String, serde_json::Value> {
     let mut counts = serde_json::Map::new();
     if let Some(p) = &r.plant {
         counts.insert(
@@ -413,47 +493,11 @@ fn loops_json(r: &RunResult) -> String {
             }),
         );
     }
-    if let Some(l) = &r.link {
-        let relays: serde_json::Map<String, serde_json::Value> = l
-            .relays
-            .iter()
-            .map(|(n, s)| {
-                (
-                    (*n).to_owned(),
-                    serde_json::json!({
-                        "taken": s.taken, "encode_refused": s.encode_refused, "sent": s.sent,
-                        "send_failed": s.send_failed, "source_overrun": s.source_overrun,
-                        "received": s.received, "cut": s.cut, "delivered": s.delivered,
-                        "publish_failed": s.publish_failed, "lost": s.transport.lost,
-                        "duplicated": s.transport.duplicated, "oversize": s.transport.oversize,
-                        "longest_gap_s": s.longest_gap,
-                    }),
-                )
-            })
-            .collect();
-        counts.insert(
-            "link".into(),
-            serde_json::json!({
-                "transport": l.kind.map(|k| k.name()),
-                "silences": l.silences,
-                "relays": relays,
-            }),
-        );
-    }
-    serde_json::to_string_pretty(&serde_json::json!({
-        "counts": counts,
-        "role": r.role.name(),
-        "session": link_report::session_hex(r.session),
-        "duration_s": r.duration,
-        "interrupted": r.interrupted,
-        "cleaned_dead_nodes": r.cleaned_dead_nodes,
-        "loops": loops,
-    }))
-    .unwrap_or_default()
+    counts
 }
 
 /// A loop's received frames as JSON: decoded, refused by reason, overrun.
-fn receiver(c: &crate::link::ReceiverCounts) -> serde_json::Value {
+pub(crate) fn receiver(c: &crate::link::ReceiverCounts) -> serde_json::Value {
     let refused: serde_json::Map<String, serde_json::Value> = c
         .rejected
         .iter()
@@ -484,7 +528,7 @@ fn link_figures(s: &mut teleop_sim::summary::Summary, side: &str, c: &crate::lin
 
 /// A loop's device errors by kind, as `loops.json` says them (`{"timeout":
 /// 3, ...}`, kinds with none left out).
-fn error_counts(c: &teleop_drivers::ErrorCounts) -> serde_json::Value {
+pub(crate) fn error_counts(c: &teleop_drivers::ErrorCounts) -> serde_json::Value {
     c.iter()
         .filter(|&(_, n)| n > 0)
         .map(|(k, n)| (k.key().to_owned(), serde_json::Value::from(n)))

@@ -15,7 +15,8 @@ use super::run::WmrRunResult;
 use crate::config::WmrRunConfig;
 use crate::record::mcap::McapError;
 use crate::record::sink::write_recording;
-use crate::run::report::{deadline_table, diag_table, refusals};
+use crate::run::link_report;
+use crate::run::report::{LoopsHead, deadline_table, diag_table, loops_json, receiver, refusals};
 
 /// The checks and figures of the run, if this process recorded.
 pub fn outcome(cfg: &WmrRunConfig, r: &WmrRunResult) -> Option<Outcome> {
@@ -108,7 +109,8 @@ pub fn outcome(cfg: &WmrRunConfig, r: &WmrRunResult) -> Option<Outcome> {
 }
 
 /// Write the report into `dir`: the scenario's files (if recorded),
-/// `deadlines.md`, `config.toml`.
+/// `deadlines.md`, `loops.json` (as the UAV run's, with the WMR roles'
+/// counts), `config.toml`.
 pub fn write(
     dir: &Path,
     cfg: &WmrRunConfig,
@@ -167,10 +169,72 @@ pub fn write(
     let p = dir.join("deadlines.md");
     std::fs::write(&p, md)?;
     written.push(p);
+    let head = LoopsHead {
+        role: r.role,
+        session: r.session,
+        duration: r.duration,
+        interrupted: r.interrupted,
+        cleaned_dead_nodes: r.cleaned_dead_nodes,
+        loops: &r.loops,
+        link: r.link.as_ref(),
+    };
+    let p = dir.join("loops.json");
+    std::fs::write(&p, loops_json(&head, counts(r)))?;
+    written.push(p);
     let p = dir.join("config.toml");
     std::fs::write(&p, &cfg.merged)?;
     written.push(p);
     Ok(written)
+}
+
+/// The WMR roles' counts of `loops.json`, under the UAV's keys where the
+/// concept is the same (`received`, `accepted`, `frames`, `sessions`,
+/// `watchdog_trips`, `start_held`, ...).
+fn counts(r: &WmrRunResult) -> serde_json::Map<String, serde_json::Value> {
+    let mut counts = serde_json::Map::new();
+    if let Some(p) = &r.plant {
+        counts.insert(
+            "plant".into(),
+            serde_json::json!({
+                "bad_forces": p.bad_forces, "stale_force_ticks": p.stale_force_ticks,
+                "bad_commands": p.bad_commands, "command_timeout_steps": p.command_timeout_steps,
+                "sonar_readings": p.sonar_readings, "failed_steps": p.failed_steps,
+                "dropped_steps": p.dropped_steps,
+            }),
+        );
+    }
+    if let Some(m) = &r.master {
+        let c = &m.counts;
+        counts.insert(
+            "master".into(),
+            serde_json::json!({
+                "bad_readings": c.bad_readings, "write_errors": c.write_errors,
+                "malformed": c.malformed,
+                "received": m.received, "accepted": m.accepted, "modulated": m.modulated,
+                "rejected": m.rejected, "sent": c.sent, "releases": m.releases,
+                "frames": receiver(&m.link), "frames_lost": m.frames_lost,
+                "watchdog_trips": m.trips,
+                "sessions": link_report::gate_json(m.session, c.sent, &m.sessions),
+            }),
+        );
+    }
+    if let Some(v) = &r.slave {
+        let c = &v.counts;
+        counts.insert(
+            "slave".into(),
+            serde_json::json!({
+                "bad_readings": c.bad_readings, "write_errors": c.write_errors,
+                "malformed": c.malformed,
+                "sonar_readings": c.sonar_readings, "sonar_errors": c.sonar_errors,
+                "received": v.received, "accepted": v.accepted, "modulated": v.modulated,
+                "rejected": v.rejected, "sent": c.sent,
+                "frames": receiver(&v.link), "frames_lost": v.frames_lost,
+                "watchdog_trips": v.trips, "start_held": v.start_held,
+                "sessions": link_report::gate_json(v.session, c.sent, &v.sessions),
+            }),
+        );
+    }
+    counts
 }
 
 /// Write the run's recording to `path` (`--mcap`): the trace with the

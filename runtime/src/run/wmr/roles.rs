@@ -7,6 +7,7 @@ use teleop_drivers::hil::{BaseOverTopics, RangesOverTopics};
 use teleop_drivers::lifecycle::Lifecycle;
 use teleop_drivers::select::AnyHaptic;
 use teleop_drivers::traits::{BaseMode, HapticDevice};
+use teleop_link::SessionGate;
 use teleop_link::wire::{Direction, SampleKind};
 use teleop_roles::Nanos;
 use teleop_sim::scenario::wmr::teleop::{master_core, slave_core};
@@ -62,10 +63,20 @@ pub struct WmrMasterSummary {
     pub accepted: u64,
     /// Refused.
     pub rejected: u64,
+    /// Of those, modulated by a PSPM.
+    pub modulated: u64,
+    /// Packets given to the core (accepted + refused).
+    pub received: u64,
     /// Stretches of zero force booked as such (the amplifier let go).
     pub releases: u64,
     /// Ticks whose frame did not reach `core/wmr_master`.
     pub frames_lost: u64,
+    /// Links lost (silences past `T_hold`, slave restarts).
+    pub trips: u64,
+    /// The slave's sessions: switches, retired ones refused.
+    pub sessions: SessionGate,
+    /// This process's session.
+    pub session: u64,
 }
 
 impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
@@ -83,8 +94,13 @@ impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
             link: self.link(),
             accepted: c.accepted,
             rejected: c.rejected,
+            modulated: c.modulated,
+            received: c.received,
             releases: c.releases,
             frames_lost: self.frames_lost(),
+            trips: self.peer().trips(),
+            sessions: *self.peer().sessions(),
+            session: self.session(),
         }
     }
 }
@@ -133,8 +149,20 @@ pub struct WmrSlaveSummary {
     pub accepted: u64,
     /// Refused.
     pub rejected: u64,
+    /// Of those accepted, modulated by the heading PSPM.
+    pub modulated: u64,
+    /// Packets given to the core (accepted + refused).
+    pub received: u64,
     /// Ticks whose frame did not reach `core/wmr_slave`.
     pub frames_lost: u64,
+    /// Links lost (silences past `T_hold`, master restarts).
+    pub trips: u64,
+    /// The master's sessions: switches, retired ones refused.
+    pub sessions: SessionGate,
+    /// This process's session.
+    pub session: u64,
+    /// It started held, awaiting the operator's re-engage.
+    pub start_held: bool,
 }
 
 impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
@@ -152,7 +180,13 @@ impl RtLoop for WmrSlaveLoop<BaseOverTopics, RangesOverTopics> {
             link: self.link(),
             accepted: c.accepted,
             rejected: c.rejected,
+            modulated: c.modulated,
+            received: c.received,
             frames_lost: self.frames_lost(),
+            trips: self.peer().trips(),
+            sessions: *self.peer().sessions(),
+            session: self.session(),
+            start_held: self.peer().held_at_start(),
         }
     }
 }
