@@ -4,7 +4,8 @@
 //! certificate the CA did not sign is refused; and `teleop run --role
 //! master` / `--role slave` as separate processes teleoperate the UAV over
 //! Zenoh through a link cut, with the energy bound held and every step of
-//! the watchdog checked.
+//! the watchdog checked; and the wheeled robot's master and slave
+//! processes teleoperate over Zenoh both ways.
 #![cfg(feature = "zenoh")]
 
 mod common;
@@ -151,6 +152,12 @@ fn config(dir: &Path, name: &str, id: &(String, String, String)) -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/uav_link_loss.toml"),
     )
     .unwrap();
+    config_over(dir, name, id, &base)
+}
+
+/// `base` with this side's certificate, the test's robot name and a peer
+/// timeout that covers a loaded host's start, as `dir/name.toml`.
+fn config_over(dir: &Path, name: &str, id: &(String, String, String), base: &str) -> PathBuf {
     let p = dir.join(format!("{name}.toml"));
     std::fs::write(
         &p,
@@ -262,4 +269,113 @@ fn master_and_slave_processes_teleoperate_over_zenoh_through_a_link_cut() {
         &LINK_CUT_CHECKS,
         &log,
     );
+}
+
+/// The WMR scenario over Zenoh: its own `[link]` model is the emulated
+/// link's; over Zenoh the packets take the loopback's fate.
+const WMR_SCENARIO: &str = "wmr_fig5_12_kin_heading_short";
+
+/// Seconds of the WMR run over Zenoh.
+const WMR_RUN: f64 = 6.0;
+
+/// The WMR master (operator's host) and slave (robot's host) as separate
+/// processes over Zenoh with mutual TLS, the plant beside the slave: each
+/// side's relay carried the other's packets (sent by one relay, delivered
+/// by the other to its loop), the loops accepted them, and no frame was
+/// refused (one session each, the wire's kind the WMR's). Fails on a
+/// relay wired to the UAV's topics (nothing sent or delivered), and on
+/// a frame kind the receiver refuses (`refused` not empty).
+///
+/// Bounds: over loopback nothing is lost, so each side should accept
+/// nearly every packet offered every 5 ms over the run's last ~5.5 s
+/// (≈ 1100, measured: see the output); half of what the other side
+/// sent is the bound (a loaded host's late wake-ups deliver packets in
+/// bursts that the sequence gate may refuse as stale, not half of them).
+#[test]
+fn wmr_master_and_slave_processes_teleoperate_over_zenoh() {
+    let dir = scratch("wmr");
+    let ns = format!("teleop-zenoh-wmr-{}", std::process::id());
+    let base =
+        format!("[rt]\nscenario = \"{WMR_SCENARIO}\"\nseed = 1\n\n[run]\nduration = {WMR_RUN:?}\n");
+    let slave_cfg = config_over(&dir, "slave", &cert(&dir, "lab", "slave"), &base);
+    let master_cfg = config_over(&dir, "master", &cert(&dir, "lab", "master"), &base);
+    let listen = format!("tls/127.0.0.1:{}", free_port());
+    // 10 s to start three processes and meet over TLS on a loaded host.
+    let at = common::unix_now() + 10.0;
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            "--start-at".to_owned(),
+            format!("{at:.3}"),
+            "--duration".to_owned(),
+            format!("{WMR_RUN}s"),
+        ];
+        v.extend(extra.iter().map(|s| (*s).to_owned()));
+        v
+    };
+    let plant = start("plant", &ns, &dir, &slave_cfg, &args(&[]));
+    let slave = start(
+        "slave",
+        &ns,
+        &dir,
+        &slave_cfg,
+        &args(&["--link", "zenoh", "--listen", &listen]),
+    );
+    let master = start(
+        "master",
+        &ns,
+        &dir,
+        &master_cfg,
+        &args(&["--link", "zenoh", "--connect", &listen]),
+    );
+    let mut log = String::new();
+    for (c, what) in [(plant, "plant"), (slave, "slave"), (master, "master")] {
+        let (status, text) = finish(c, what, 120);
+        log.push_str(&text);
+        assert!(status.success(), "{log}");
+    }
+    let m = json(&dir.join("master/loops.json"));
+    let s = json(&dir.join("slave/loops.json"));
+    let n = |v: &serde_json::Value, path: &[&str]| {
+        path.iter()
+            .fold(v, |x, k| &x[*k])
+            .as_u64()
+            .unwrap_or_else(|| panic!("{path:?} missing: {v}\n{log}"))
+    };
+    assert_eq!(m["counts"]["link"]["transport"], "zenoh", "{m}");
+    assert_eq!(s["counts"]["link"]["transport"], "zenoh", "{s}");
+    let mut seen = Vec::new();
+    // (this side, its loop's key, its relay, the far side, its loop's key)
+    for (v, side, far, far_side) in [(&m, "master", &s, "slave"), (&s, "slave", &m, "master")] {
+        let relay = |v: &serde_json::Value, side: &str, k: &str| {
+            n(v, &["counts", "link", "relays", side, k])
+        };
+        let far_sent = n(far, &["counts", far_side, "sent"]);
+        let carried = relay(far, far_side, "sent");
+        let delivered = relay(v, side, "delivered");
+        let frames = n(v, &["counts", side, "frames", "frames"]);
+        let accepted = n(v, &["counts", side, "accepted"]);
+        assert!(
+            carried > 0 && carried <= far_sent,
+            "{far_side} relay sent {carried} of {far_sent}\n{log}"
+        );
+        assert!(
+            delivered <= carried,
+            "{side}: delivered {delivered} of {carried} sent\n{log}"
+        );
+        assert!(
+            frames <= delivered && delivered <= frames + 10,
+            "{side}: {v}"
+        );
+        assert!(
+            2 * accepted >= far_sent,
+            "{side} accepted {accepted} of {far_sent}\n{v}\n{log}"
+        );
+        let refused = &v["counts"][side]["frames"]["refused"];
+        assert_eq!(refused, &serde_json::json!({}), "{side}: {refused}\n{log}");
+        assert_eq!(v["counts"][side]["sessions"]["switches"], 0, "{side}: {v}");
+        seen.push(format!(
+            "{far_side} sent {far_sent}, its relay {carried}, {side}'s relay delivered {delivered}, {side} accepted {accepted}"
+        ));
+    }
+    println!("WMR over Zenoh: {}", seen.join("; "));
 }
