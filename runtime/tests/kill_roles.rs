@@ -15,7 +15,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{Csv, check, finish, json, sleep_until, start_role, unix_now};
+use common::{Csv, check, count, finish, json, sleep_until, start_role, unix_now};
 
 /// Seconds of the run, from its scheduled start.
 const RUN: f64 = 12.0;
@@ -145,18 +145,6 @@ fn fig(s: &serde_json::Value, n: &str) -> f64 {
     s["figures"][n]
         .as_f64()
         .unwrap_or_else(|| panic!("no figure {n}: {s}"))
-}
-
-/// The count at `path` (a number in it indexes an array).
-fn count(v: &serde_json::Value, path: &[&str]) -> u64 {
-    let mut x = v;
-    for p in path {
-        x = match p.parse::<usize>() {
-            Ok(i) => &x[i],
-            Err(_) => &x[*p],
-        };
-    }
-    x.as_u64().unwrap_or_else(|| panic!("{path:?}: {v}"))
 }
 
 /// The slave killed: the UAV commands stop and the vehicle's own failsafe

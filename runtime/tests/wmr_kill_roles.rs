@@ -19,7 +19,7 @@ mod common;
 
 use std::path::PathBuf;
 
-use common::{Csv, finish, json, sleep_until, start_role, unix_now};
+use common::{Csv, count, finish, json, sleep_until, start_role, unix_now};
 use teleop_runtime::loops::wmr_plant::COMMAND_TIMEOUT;
 
 /// Seconds of the run, from its scheduled start.
@@ -133,26 +133,18 @@ fn kill_and_restart(victim: &str) -> Run {
     }
 }
 
-/// The count at `path` (a number in it indexes an array).
-fn count(v: &serde_json::Value, path: &[&str]) -> u64 {
-    path.iter()
-        .fold(v, |x, k| match k.parse::<usize>() {
-            Ok(i) => &x[i],
-            Err(_) => &x[*k],
-        })
-        .as_u64()
-        .unwrap_or_else(|| panic!("no {path:?} in {v}"))
-}
-
 /// The master killed: the device's force goes to zero (the plant's
-/// amplifier drops a stale force); the slave hears nothing, its watchdog trips at
-/// `T_hold` after the last packet accepted and stops the robot
-/// (`ν = ω = 0`, the slave's hold); the new master's packets are a new
-/// session, which the slave takes as a link loss: it waits for the
-/// operator's re-engage, so the robot stays stopped to the end of the
-/// run. Fails on a slave that follows the last `q(k)` it had (no hold on
-/// silence), and on a session switch that is not a link loss (the robot
-/// follows the new master at once).
+/// amplifier drops a stale force); the slave hears nothing, its watchdog
+/// trips at `T_hold` after the last packet accepted and stops the robot
+/// (`ν = ω = 0`, the slave's hold); the new master's packets (a new
+/// session, adopted as a switch) do not move it: after a silence past
+/// `T_hold` the watchdog waits for the operator's re-engage (no automatic
+/// re-engagement), so the robot stays stopped to the end of the run.
+/// Fails on a slave that follows the last `q(k)` it had (no hold on
+/// silence: shown, the robot ran on at 0.47 m/s). The switch being a link
+/// loss of its own is not what this run tests: the restart comes 2 s
+/// after the kill, past `T_hold` = 1 s (with the switch not a link loss
+/// this test still passes).
 #[test]
 fn a_killed_wmr_master_stops_the_robot_and_a_new_one_is_not_followed_without_reengage() {
     let r = kill_and_restart("master");
@@ -205,7 +197,11 @@ fn a_killed_wmr_master_stops_the_robot_and_a_new_one_is_not_followed_without_ree
 /// the stop and waits for the operator's re-engage: the robot stays
 /// stopped to the end. The master takes the new slave's session (one
 /// switch). Fails on a robot that keeps the last command of a dead
-/// client, and on a restarted slave that starts engaged.
+/// client (shown: it drove on at 0.22 m/s), and on a restarted slave that
+/// starts engaged (shown: it followed the master at 0.79 m/s). The device
+/// force while no slave runs is not zero: the master's law keeps its
+/// centring spring and the coupling to the last `ȳ` (passive, measured
+/// and printed, not asserted).
 #[test]
 fn a_killed_wmr_slave_leaves_the_robot_stopped_and_a_new_one_starts_held() {
     let r = kill_and_restart("slave");

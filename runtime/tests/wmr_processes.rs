@@ -23,21 +23,10 @@
 
 mod common;
 
-use common::{finish, json, passed, scratch, start_role as start};
+use common::{WMR_SHORT_CHECKS, count, finish, json, passed, scratch, start_role as start};
 
 /// The kinematic heading mode (Fig. 5.12): the cheapest plant to step.
 const SCENARIO: &str = "wmr_fig5_12_kin_heading_short";
-
-/// The scenario's checks that an 8 s run can pass (the route's and the
-/// coordination's need the whole 130 s).
-const SHORT_CHECKS: [&str; 6] = [
-    "port1_margin_J",
-    "port2_margin_J",
-    "storage_margin_J",
-    "pspm_deficit_J",
-    "min_distance_to_obstacles_m",
-    "device_travel_used",
-];
 
 /// The run's config: the scenario, 8 s of it, seed 1.
 fn config(dir: &std::path::Path) -> std::path::PathBuf {
@@ -48,17 +37,6 @@ fn config(dir: &std::path::Path) -> std::path::PathBuf {
     )
     .unwrap();
     p
-}
-
-/// The count at `path` (a number in it indexes an array).
-fn count(v: &serde_json::Value, path: &[&str]) -> u64 {
-    path.iter()
-        .fold(v, |x, k| match k.parse::<usize>() {
-            Ok(i) => &x[i],
-            Err(_) => &x[*k],
-        })
-        .as_u64()
-        .unwrap_or_else(|| panic!("no {path:?} in {v}"))
 }
 
 #[test]
@@ -82,7 +60,7 @@ fn four_wmr_processes_teleoperate_the_robot_both_ways_and_pass_the_short_checks(
     // 1: a check of the whole route failed (judged below, check by check).
     assert!(matches!(status.code(), Some(0 | 1)), "{log}");
     let summary = json(&dir.join("recorder/summary.json"));
-    passed(&summary, &SHORT_CHECKS, &log);
+    passed(&summary, &WMR_SHORT_CHECKS, &log);
     // Each loop ran in its own process and said so in its loops.json.
     let l = |role: &str| json(&dir.join(role).join("loops.json"));
     let (p, m, s) = (l("plant"), l("master"), l("slave"));

@@ -71,14 +71,7 @@ fn each_wmr_mode_runs_in_real_time_and_agrees_with_the_simulator() {
         assert!(matches!(status.code(), Some(0 | 1)), "{text}");
         let rt = json(&dir.join("out/summary.json"));
         for s in [&sim, &rt] {
-            for c in [
-                "port1_margin_J",
-                "port2_margin_J",
-                "storage_margin_J",
-                "pspm_deficit_J",
-                "min_distance_to_obstacles_m",
-                "device_travel_used",
-            ] {
+            for c in common::WMR_SHORT_CHECKS {
                 assert_eq!(check(s, c)["passed"], true, "{name} {c}: {s}\n{text}");
             }
         }

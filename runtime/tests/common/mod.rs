@@ -173,6 +173,31 @@ pub const LINK_CUT_CHECKS: [&str; 9] = [
     "reengaged_after_button",
 ];
 
+/// The checks of a WMR scenario that a run of a few seconds can pass
+/// (the route's, cruising's and coordination's need the whole route): the
+/// master ports' and storage bounds (Th. 3.1-3.4 i), (3.19), (3.39)-(3.42)),
+/// the PSPM deficit (Algorithm 1), the clearance and the device travel.
+pub const WMR_SHORT_CHECKS: [&str; 6] = [
+    "port1_margin_J",
+    "port2_margin_J",
+    "storage_margin_J",
+    "pspm_deficit_J",
+    "min_distance_to_obstacles_m",
+    "device_travel_used",
+];
+
+/// The count at `path` of a report's JSON (a number in it indexes an
+/// array).
+pub fn count(v: &serde_json::Value, path: &[&str]) -> u64 {
+    path.iter()
+        .fold(v, |x, k| match k.parse::<usize>() {
+            Ok(i) => &x[i],
+            Err(_) => &x[*k],
+        })
+        .as_u64()
+        .unwrap_or_else(|| panic!("no {path:?} in {v}"))
+}
+
 /// A finished command's status (its signal and core file when it was
 /// killed) and the last lines of its output, for a failure message.
 pub fn output_text(o: &std::process::Output) -> String {
