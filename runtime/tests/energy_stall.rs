@@ -33,6 +33,14 @@ const STALL: &str = "[faults]\nstall = [{ loop = \"master\", at = 3.0, ms = 60.0
 const WMR_STALLS: &str = "[faults]\nstall = [{ loop = \"master\", at = 3.0, ms = 60.0 }, \
                           { loop = \"plant\", at = 4.0, ms = 80.0 }]\n";
 
+/// The energy checks of a WMR run (Th. 3.1 i, 3.x; Algorithm 1).
+const WMR_ENERGY_CHECKS: [&str; 4] = [
+    "port1_margin_J",
+    "port2_margin_J",
+    "storage_margin_J",
+    "pspm_deficit_J",
+];
+
 /// Runs 5 s of the default scenario with `faults`; the report directory,
 /// the exit status's code and the log.
 fn run(name: &str, faults: &str) -> (PathBuf, Option<i32>, String) {
@@ -41,6 +49,7 @@ fn run(name: &str, faults: &str) -> (PathBuf, Option<i32>, String) {
 
 /// Runs 5 s of `scenario` with `faults`, as [`run`].
 fn run_scenario(scenario: &str, name: &str, faults: &str) -> (PathBuf, Option<i32>, String) {
+    let _one = common::one_run_at_a_time();
     let dir = common::scratch("stall", name);
     let cfg = dir.join("run.toml");
     std::fs::write(&cfg, faults).unwrap();
@@ -148,16 +157,7 @@ fn a_stalled_wmr_master_and_plant_are_booked_and_the_storage_inequality_holds() 
     let (out, code, log) = run_scenario("wmr_fig5_6_eight_short", "wmr-booked", WMR_STALLS);
     assert!(matches!(code, Some(0 | 1)), "{log}");
     let summary = wmr_stalled(&out, &log);
-    common::passed(
-        &summary,
-        &[
-            "port1_margin_J",
-            "port2_margin_J",
-            "storage_margin_J",
-            "pspm_deficit_J",
-        ],
-        &log,
-    );
+    common::passed(&summary, &WMR_ENERGY_CHECKS, &log);
     let releases = figure(&summary, "rt_master_releases");
     assert!(releases >= 1.0, "no release booked\n{log}");
     println!(
@@ -202,16 +202,7 @@ fn a_stalled_wmr_slave_stops_the_robot_and_its_silence_is_named() {
     );
     assert!(matches!(code, Some(0 | 1)), "{log}");
     let summary = json(&out.join("summary.json"));
-    common::passed(
-        &summary,
-        &[
-            "port1_margin_J",
-            "port2_margin_J",
-            "storage_margin_J",
-            "pspm_deficit_J",
-        ],
-        &log,
-    );
+    common::passed(&summary, &WMR_ENERGY_CHECKS, &log);
     let stopped = figure(&summary, "rt_plant_command_timeout_steps");
     assert!(
         (90.0..=110.0).contains(&stopped),

@@ -35,10 +35,6 @@ const CONFIG: &str = "[reengage]\nat = 9.0\nfor = 0.5\n";
 /// operator presses re-engage 3 s later, at about the run's 9.3 s.
 const RESTARTED_PLANT: &str = "[reengage]\nat = 3.0\nfor = 0.5\n";
 
-/// One run at a time: four processes of real-time loops each, on a small
-/// shared host.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 struct Run {
     dir: PathBuf,
     ns: String,
@@ -66,7 +62,7 @@ impl Run {
 /// The four-process run with `victim` killed and restarted, the new one
 /// with `config_again` (the run's config if `None`).
 fn kill_and_restart(victim: &str, config_again: Option<&str>) -> Run {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = common::one_run_at_a_time();
     let dir = common::scratch("kill", victim);
     let ns = format!("teleop-kill-{}-{victim}", std::process::id());
     let config = dir.join("run.toml");

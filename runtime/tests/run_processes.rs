@@ -36,6 +36,7 @@ fn scheduled() -> Option<f64> {
 
 #[test]
 fn three_processes_teleoperate_in_order_passively_and_clear_of_the_obstacle() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("three");
     let ns = format!("teleop-it-{}-three", std::process::id());
     let config = dir.join("run.toml");
@@ -124,6 +125,7 @@ fn three_processes_teleoperate_in_order_passively_and_clear_of_the_obstacle() {
 
 #[test]
 fn a_plant_killed_with_sigkill_restarts_and_reclaims_its_streams() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("kill");
     let ns = format!("teleop-it-{}-kill", std::process::id());
     let config = dir.join("run.toml");
@@ -171,6 +173,7 @@ fn a_plant_killed_with_sigkill_restarts_and_reclaims_its_streams() {
 
 #[test]
 fn sigterm_stops_a_run_cleanly_and_writes_its_report() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("term");
     let ns = format!("teleop-it-{}-term", std::process::id());
     let config = dir.join("run.toml");
@@ -194,6 +197,7 @@ fn sigterm_stops_a_run_cleanly_and_writes_its_report() {
 
 #[test]
 fn teleop_run_speaks_the_systemd_notify_protocol() {
+    let _one = common::one_run_at_a_time();
     use std::os::unix::net::UnixDatagram;
     let dir = scratch("notify");
     let ns = format!("teleop-it-{}-notify", std::process::id());
@@ -258,6 +262,7 @@ fn teleop_run_speaks_the_systemd_notify_protocol() {
 /// `q(k)` packets within 25 %.
 #[test]
 fn sim_and_rt_agree_on_the_same_scenario() {
+    let _one = common::one_run_at_a_time();
     let overrides = format!("{NEAR_OBSTACLE}[run]\nduration = 8.0\nrecord_period = 0.01\n");
     let sim = teleop_sim::scenario::uav::teleop::run_teleop(Some(&overrides), 1, &mut |_| {})
         .unwrap()
@@ -318,6 +323,7 @@ fn sim_and_rt_agree_on_the_same_scenario() {
 /// never lands: the check fails on a vehicle that does nothing on silence.
 #[test]
 fn a_slave_killed_with_sigkill_leaves_the_vehicle_to_its_failsafe() {
+    let _one = common::one_run_at_a_time();
     let run = |name: &str, timeout: f64| {
         let dir = scratch(name);
         let ns = format!("teleop-it-{}-{name}", std::process::id());

@@ -33,10 +33,6 @@ const STOPPED: f64 = 1e-9;
 
 const SCENARIO: &str = "wmr_fig5_12_kin_heading_short";
 
-/// One run at a time: four processes of real-time loops each, on a small
-/// shared host.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 struct Run {
     dir: PathBuf,
     log: String,
@@ -79,7 +75,7 @@ impl Run {
 /// The four-process run with `victim` killed at [`KILL_AT`] and restarted
 /// at [`RESTART_AT`] (without `--start-at`: a restart).
 fn kill_and_restart(victim: &str) -> Run {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = common::one_run_at_a_time();
     let dir = common::scratch("wmrkill", victim);
     let ns = format!("teleop-wmrkill-{}-{victim}", std::process::id());
     let config = dir.join("run.toml");

@@ -175,6 +175,7 @@ fn config_over(dir: &Path, name: &str, id: &(String, String, String), base: &str
 
 #[test]
 fn master_and_slave_processes_teleoperate_over_zenoh_through_a_link_cut() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("run");
     let ns = format!("teleop-zenoh-{}", std::process::id());
     let slave_cfg = config(&dir, "slave", &cert(&dir, "lab", "slave"));
@@ -293,6 +294,7 @@ const WMR_RUN: f64 = 6.0;
 /// bursts that the sequence gate may refuse as stale, not half of them).
 #[test]
 fn wmr_master_and_slave_processes_teleoperate_over_zenoh() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("wmr");
     let ns = format!("teleop-zenoh-wmr-{}", std::process::id());
     let base =

@@ -442,3 +442,15 @@ impl Csv {
             .sqrt()
     }
 }
+
+/// One real-time run at a time within a test binary (hold the guard for
+/// the run). Two runs at once put two sets of SCHED_FIFO loops on the
+/// same CPUs at the same priorities, where a loop of one starves the
+/// other's of equal rank (FIFO does not time-slice), which no deployment
+/// does: a full-suite run on 2026-12-22 saw a master 51 ms late and a
+/// storage shortfall of 1.5 mJ that way (`run_processes`, two of its runs
+/// at once).
+pub fn one_run_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    ONE.lock().unwrap_or_else(|e| e.into_inner())
+}
