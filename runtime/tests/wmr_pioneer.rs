@@ -284,7 +284,7 @@ fn a_port_where_no_robot_answers_fails_the_slave_naming_it() {
 /// `[backends.base] port` and answers for `TELEOP_SERVE_SECONDS`, 30 by
 /// default, then prints what it received).
 #[test]
-#[ignore]
+#[ignore = "not a check: an ARCOS responder serving a manual `teleop run --role slave` for TELEOP_SERVE_SECONDS (run with `-- --ignored --nocapture serve`)"]
 fn serve_a_responder_for_a_manual_run() {
     let (port, path) = pty();
     let robot = Arc::new(Mutex::new(Robot::default()));
