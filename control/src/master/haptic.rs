@@ -93,6 +93,11 @@ pub struct HapticMaster {
     gate: SequenceGate,
     /// The raw set-position `y(k)` in the raw mode.
     raw: Vector3<f64>,
+    /// Where the period that began at the last step started, booked from
+    /// the device's reported work: `(q, W, ȳ)` at that step.
+    work_from: Option<(Vector3<f64>, f64, Vector3<f64>)>,
+    /// [`measured_work`](Self::measured_work) was called this tick.
+    measured: bool,
     stats: HapticStats,
 }
 
@@ -119,6 +124,8 @@ impl HapticMaster {
             pspm,
             gate: SequenceGate::new(),
             raw: q0,
+            work_from: None,
+            measured: false,
             stats: HapticStats::default(),
         })
     }
@@ -129,6 +136,9 @@ impl HapticMaster {
     /// period).
     pub fn step(&mut self, period: f64, q: &Vector3<f64>, q_dot: &Vector3<f64>) -> HapticOutput {
         self.stats.steps += 1;
+        if !std::mem::take(&mut self.measured) {
+            self.work_from = None;
+        }
         let set_position = self.set_position();
         let finite = period.is_finite()
             && period > 0.0
@@ -147,6 +157,7 @@ impl HapticMaster {
         };
         if !law.iter().all(|v| v.is_finite()) {
             self.stats.invalid_inputs += 1;
+            self.work_from = None;
             self.pspm
                 .observe(&Vector3::repeat(f64::NAN), &Vector3::repeat(f64::NAN));
             return HapticOutput {
@@ -171,6 +182,31 @@ impl HapticMaster {
             valid: true,
             set_position,
         }
+    }
+
+    /// The device's actuator has done `work` \[J\] up to this tick's reading
+    /// `q`: `∫τᵀdq` of the force it really applied, over its encoder
+    /// positions, as its driver books it (cumulative). Call after the
+    /// tick's [`receive`](Self::receive)s and before [`step`](Self::step).
+    /// The period since the last step is then booked from it, not from the
+    /// force the law assumed held (errata item 8 made exact):
+    /// `D = −ΔW − (V(q) − V(q₀))`, `V = ½‖q‖²_{K₁} + ½‖q − ȳ‖²_K` with the
+    /// `ȳ` the last step's force used, so a command applied late, held
+    /// past its period, let go by the amplifier or saturated by the device
+    /// is charged for what it did. A first call (or one after a tick
+    /// without it) only starts the chain; the period before it is booked
+    /// with the held force as before. A non-finite `work` breaks the chain.
+    pub fn measured_work(&mut self, q: &Vector3<f64>, work: f64) {
+        self.measured = true;
+        if let Some((q0, w0, y0)) = self.work_from {
+            let v = |x: &Vector3<f64>| {
+                half_norm_sq(&self.centring, x) + half_norm_sq(&self.coupling, &(x - y0))
+            };
+            let d = -(work - w0) - (v(q) - v(&q0));
+            self.pspm.measured(q, d);
+        }
+        self.work_from = (work.is_finite() && q.iter().all(|v| v.is_finite()))
+            .then(|| (*q, work, self.set_position()));
     }
 
     /// The device's force went to zero with the tip at `q` and stays zero
@@ -397,6 +433,62 @@ mod tests {
         m.release(&q0);
         m.step(1e-3, &q1, &Vector3::zeros());
         assert!((books(&m, &q1) - before).abs() < 1e-15);
+    }
+
+    #[test]
+    fn measured_work_books_the_force_the_device_really_applied() {
+        let books =
+            |m: &HapticMaster, q: &Vector3<f64>| m.spring_energy(q) + m.pending_dissipation();
+        let qs = [
+            Vector3::new(0.01, -0.02, 0.005),
+            Vector3::new(0.013, -0.018, 0.004),
+            Vector3::new(0.02, -0.01, 0.0),
+        ];
+        let v = Vector3::new(0.3, 0.2, -0.1);
+        // The set-position moves at every reception: the period's springs
+        // are the ones its force used, not the ones just received.
+        let ys = [
+            Vector3::new(0.004, 0.0, 0.0),
+            Vector3::new(0.008, 0.003, 0.0),
+            Vector3::new(0.0, -0.004, 0.002),
+        ];
+        // The device applies each force on time: the measured books are the
+        // held-force books, to round-off.
+        let mut held = HapticMaster::new(HapticParams::default(), Vector3::zeros()).unwrap();
+        let mut measured = held;
+        let mut w = 0.0;
+        let mut tau = Vector3::zeros();
+        for (k, q) in qs.iter().enumerate() {
+            if k > 0 {
+                w += tau.dot(&(q - qs[k - 1]));
+            }
+            for m in [&mut held, &mut measured] {
+                assert!(m.receive(k as u64 + 1, &ys[k], q).is_ok());
+            }
+            measured.measured_work(q, w);
+            tau = held.step(1e-3, q, &v).force;
+            assert_eq!(measured.step(1e-3, q, &v).force, tau);
+            let (a, b) = (books(&held, q), books(&measured, q));
+            assert!((a - b).abs() < 1e-15, "tick {k}: {a} vs {b}");
+        }
+        // The device applied the force of the tick before (the command came
+        // late): the measured books change by minus the work really done;
+        // the held-force books miss the difference.
+        let mut m = HapticMaster::new(HapticParams::default(), Vector3::zeros()).unwrap();
+        let stale = m.step(1e-3, &qs[0], &v).force;
+        m.measured_work(&qs[1], 0.0);
+        let fresh = m.step(1e-3, &qs[1], &v).force;
+        let before = books(&m, &qs[1]);
+        let mut unmeasured = m;
+        let work = stale.dot(&(qs[2] - qs[1]));
+        m.measured_work(&qs[2], work);
+        m.step(1e-3, &qs[2], &v);
+        unmeasured.step(1e-3, &qs[2], &v);
+        assert!((books(&m, &qs[2]) - before + work).abs() < 1e-15);
+        let missed = (fresh - stale).dot(&(qs[2] - qs[1]));
+        let change = books(&unmeasured, &qs[2]) - before;
+        assert!((change + work + missed).abs() < 1e-15);
+        assert!(missed.abs() > 1e-5, "the fault must show: {missed}");
     }
 
     #[test]

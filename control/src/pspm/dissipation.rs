@@ -66,6 +66,21 @@ impl<const N: usize> DissipationBound<N> {
         self.previous = Some((*x, *v));
     }
 
+    /// The period that ends at `x` dissipated `d`, as measured from the
+    /// work the device's actuator reports (`d = −W − ΔV`, `W` the work of
+    /// the force really applied, `ΔV` the change of the law's springs):
+    /// booked instead of the held-force sum of [`observe`](Self::observe),
+    /// and `x` starts the next period (the next `observe` at the same `x`
+    /// adds nothing). A non-finite `d` or `x` breaks the chain.
+    pub fn measured(&mut self, x: &SVector<f64, N>, d: f64) {
+        if !(d.is_finite() && x.iter().all(|a| a.is_finite())) {
+            self.previous = None;
+            return;
+        }
+        self.accumulated += d;
+        self.previous = Some((*x, SVector::zeros()));
+    }
+
     /// The net dissipation accumulated since the last [`take`](Self::take).
     pub fn raw(&self) -> f64 {
         self.accumulated

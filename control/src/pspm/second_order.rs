@@ -53,6 +53,13 @@ impl<const N: usize> Pspm<N> {
         self.dissipation.observe(x, v);
     }
 
+    /// The period that ends at `x` dissipated `d`, measured from the
+    /// actuator's reported work ([`DissipationBound::measured`]); the next
+    /// [`observe`](Self::observe) at the same `x` adds nothing.
+    pub fn measured(&mut self, x: &SVector<f64, N>, d: f64) {
+        self.dissipation.measured(x, d);
+    }
+
     /// A reception `(seq, y(k), ΔE_y(k))` at `x = x(t_k)`; call after
     /// [`observe`](Self::observe) of the same tick. Refused receptions leave
     /// everything (including the accumulated dissipation) untouched.
