@@ -8,7 +8,9 @@
 //! counterpart: the same stall with an amplifier that does not say where
 //! it let go (`silent_amplifier`, as a real amplifier's watchdog is not
 //! observable) leaves the books assuming the force held through the
-//! stall, and the same check fails on that leak. Nothing here asserts a
+//! stall, and the same check fails on that leak. Late force writes (a
+//! servo preempted inside its tick) are booked from the device's reported
+//! actuator work, exactly; without it the same check fails. Nothing here asserts a
 //! duration of the host: the stall is a sleep the loop counts as missed
 //! periods, and the checks are on what the run booked. The WMR run
 //! (`wmr_fig5_6_eight_short`) is held to the same: a stalled master and
@@ -129,6 +131,73 @@ fn with_a_silent_amplifier_the_same_stall_fails_the_storage_check() {
         "master stall, silent amplifier: storage margin {} J (bound {})",
         storage["value"], storage["bound"]
     );
+}
+
+/// Late force writes (`[faults] late_write`): from 1 s on, every 20 ms,
+/// one master tick writes its force 3 ms after its device read (a servo
+/// preempted inside its tick, as a loaded host does). The plant meanwhile
+/// holds the previous force, lets go of it past its hold, and mostly takes
+/// the late one before the master's next reading, so the release is
+/// seldom reported (once in some runs, never in others): only the
+/// device's reported actuator work (`HapticMaster::measured_work`) books
+/// what it applied. The encoder is
+/// exact here (`resolution = 0`), so the books must be exact: the storage
+/// bound is round-off (1e-9 J; measured 0 J), not the rt tolerance that
+/// covers encoder quantisation.
+const LATE_WRITES: &str = "[phantom]\nresolution = 0.0\n[rt]\nstorage_tolerance = 1e-9\n\
+                           [faults]\nlate_write = { at = 1.0, every = 0.02, ms = 3.0 }\n";
+
+/// The late writes happened as injected: 200 in the 4 s from 1 s to the
+/// end (one tick of 200 at the run's end may be cut), and the amplifier
+/// let go of a stale force in many of them. Returns the releases the
+/// master heard of.
+fn written_late(out: &Path, log: &str) -> u64 {
+    let loops = json(&out.join("loops.json"));
+    let late = loops["counts"]["master"]["late_writes"].as_u64().unwrap();
+    let stale = loops["counts"]["plant"]["stale_force_ticks"]
+        .as_u64()
+        .unwrap();
+    let releases = loops["counts"]["master"]["releases"].as_u64().unwrap();
+    assert!((199..=200).contains(&late), "late writes {late}\n{log}");
+    assert!(stale >= 100, "stale force ticks {stale}\n{log}");
+    releases
+}
+
+#[test]
+fn late_force_writes_are_booked_from_the_actuators_work() {
+    let (out, code, log) = run("late", LATE_WRITES);
+    assert_eq!(code, Some(0), "{log}");
+    let releases = written_late(&out, &log);
+    let summary = json(&out.join("summary.json"));
+    common::passed(
+        &summary,
+        &["passivity_margin_J", "storage_margin_J", "pspm_deficit_J"],
+        &log,
+    );
+    println!(
+        "late writes booked: {releases} releases heard of, storage margin {} J",
+        check(&summary, "storage_margin_J")["value"]
+    );
+}
+
+/// The counterpart: an amplifier that reports neither its work nor where
+/// it let go leaves the books assuming each force held from its reading,
+/// and the same check fails (measured: −4.0e-4 J against −1e-9 J; on a
+/// loaded host this leak is what failed CI's storage check with the
+/// encoder on, −3.1e-4 J against −3e-4 J).
+#[test]
+fn late_force_writes_without_the_actuators_work_fail_the_storage_check() {
+    let faults = format!("{LATE_WRITES}silent_amplifier = true\n");
+    let (out, code, log) = run("late-silent", &faults);
+    written_late(&out, &log);
+    let summary = json(&out.join("summary.json"));
+    let storage = check(&summary, "storage_margin_J");
+    assert_eq!(storage["passed"], false, "{storage}\n{log}");
+    assert!(
+        storage["value"].as_f64().unwrap() < -1e-4,
+        "the leak must be well above round-off: {storage}\n{log}"
+    );
+    assert_eq!(code, Some(1), "a failing check exits 1\n{log}");
 }
 
 /// The WMR stalls happened as injected: the master missed its periods,

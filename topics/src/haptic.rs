@@ -29,8 +29,9 @@ pub struct HapticState {
     pub device_energy: f64,
     /// Button bit mask.
     pub buttons: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// 1 if `actuator_work` is the device's booked work, 0 if the device
+    /// does not report it (the master then assumes its force held).
+    pub actuator_work_reported: u32,
     /// Sequence number of the [`HapticForce`] the plant was applying.
     pub applied_force_seq: u64,
     /// Since when the amplifier has pushed nothing \[ns\] (it let go of a
@@ -40,6 +41,11 @@ pub struct HapticState {
     /// Where the tip was (encoder position, as `position`) when that
     /// stretch without force began \[m\].
     pub zero_force_position: [f64; 3],
+    /// `∫τᵀdq` of the force the actuator really applied since the device
+    /// started, over the encoder positions \[J\] (when
+    /// `actuator_work_reported` is 1): what the master books its period
+    /// from, whatever the timing of its commands.
+    pub actuator_work: f64,
 }
 
 /// `haptic/force`: the force command `τ` to the device, written by the

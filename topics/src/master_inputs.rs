@@ -49,6 +49,13 @@ pub struct MasterInputs {
     pub released: u32,
     /// Where the amplifier let go \[m\] (when `released` is 1).
     pub released_position: [f64; 3],
+    /// 1 if the reading reported the actuator's work, 0 otherwise.
+    pub actuator_work_reported: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// The actuator's work the reading reported \[J\] (when
+    /// `actuator_work_reported` is 1).
+    pub actuator_work: f64,
 }
 
 stamped!(MasterInputs);

@@ -150,6 +150,10 @@ impl HapticOverTopics {
         let velocity = Vector3::from(s.velocity);
         validate::all_finite(position.iter().chain(velocity.iter()))?;
         validate::all_finite(s.zero_force_position.iter())?;
+        let reported = s.actuator_work_reported != 0;
+        if reported {
+            validate::all_finite([s.actuator_work].iter())?;
+        }
         if self.current.is_some_and(|(_, last)| s.header.t_ns < last) {
             return Err(Invalid::NonMonotonic);
         }
@@ -165,6 +169,7 @@ impl HapticOverTopics {
             velocity,
             buttons: s.buttons,
             released_at: None,
+            actuator_work: reported.then_some(s.actuator_work),
         })
     }
 

@@ -86,6 +86,7 @@ impl HapticDevice for Phantom {
             buttons: self.buttons,
             // The force is applied in `write`, step by step: never stale.
             released_at: None,
+            actuator_work: Some(self.plant.actuator_work()),
         })
     }
 

@@ -21,6 +21,13 @@ pub struct HapticReading {
     /// zero force. `None`: the last force is applied, or the device does
     /// not say (a real driver: its amplifier's watchdog is not observable).
     pub released_at: Option<Vector3<f64>>,
+    /// `∫τᵀdq` of the force the device's actuator really applied since it
+    /// started, over its encoder positions \[J\], as its driver books it:
+    /// the master books each period from it
+    /// ([`HapticMaster::measured_work`](teleop_control::master::HapticMaster::measured_work)).
+    /// `None`: the device does not say (the master assumes its last force
+    /// held, and `released_at` where it let go).
+    pub actuator_work: Option<f64>,
 }
 
 /// What the device can do.

@@ -43,6 +43,10 @@ pub struct HapticSample {
     /// The device's amplifier let go of the last force: zero force since
     /// the tip was here \[m\] (booked as such, errata 8-9).
     pub released_at: Option<Vector3<f64>>,
+    /// The work the device's actuator really did since it started \[J\],
+    /// if it says ([`HapticMaster::measured_work`]): the period is booked
+    /// from it, and `released_at` is then already in it.
+    pub actuator_work: Option<f64>,
 }
 
 impl HapticSample {
@@ -201,8 +205,10 @@ impl Master {
     /// [`usable`](HapticSample::usable) gives zero force and ignores the
     /// packets. A stretch in which the device pushed nothing is booked as
     /// such ([`HapticMaster::release`]) from where the reading says it
-    /// began; a device that does not say leaves the books assuming the
-    /// last force held. Allocation-free.
+    /// began; a device that reports its actuator's work has each period
+    /// booked from that work ([`HapticMaster::measured_work`]), whatever
+    /// force it really applied; a device that says neither leaves the
+    /// books assuming the last force held. Allocation-free.
     pub fn tick(&mut self, now: Nanos, inputs: &MasterInputs) -> MasterOutputs {
         let t = now.secs();
         let mut reading_t = Nanos::ZERO;
@@ -218,10 +224,15 @@ impl Master {
                     && self.stepped
                 {
                     self.counts.releases += 1;
-                    self.law.release(&x);
+                    if r.actuator_work.is_none() {
+                        self.law.release(&x);
+                    }
                 }
                 self.stepped = true;
                 echo = self.receive(now, &q, inputs.feedback.as_slice());
+                if let Some(w) = r.actuator_work {
+                    self.law.measured_work(&q, w);
+                }
                 let out = self.law.step(inputs.dt.secs(), &q, &r.velocity);
                 self.tau = saturate(&out.force, self.force_limit);
                 if !out.valid {
@@ -371,6 +382,7 @@ mod tests {
             velocity: Vector3::new(0.02 * w * (w * t).cos(), 0.0, 0.0),
             reengage: false,
             released_at: None,
+            actuator_work: None,
         }
     }
 

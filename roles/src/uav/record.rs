@@ -39,7 +39,8 @@ record_struct!(HapticSample {
     position,
     velocity,
     reengage,
-    released_at
+    released_at,
+    actuator_work
 });
 record_struct!(Feedback {
     session,

@@ -18,7 +18,7 @@ use teleop_sim::scenario::ScenarioError;
 use teleop_sim::scenario::config::{invalid, merge};
 use teleop_sim::scenario::uav::teleop::{self, Config as Scenario};
 
-pub use faults::{FaultsSection, Stall};
+pub use faults::{FaultsSection, LateWrite, Stall};
 pub use transport::{TransportKind, TransportSection, ZenohSection};
 pub use wmr::{AnyRunConfig, DEFAULT_SCENARIO, WmrRunConfig, default_text_of, scenario_named};
 
@@ -386,6 +386,23 @@ mod tests {
                 "[faults]\nstall = [{ loop = \"master\", at = 1.0, ms = 20.0 }]\n\
                  [backends.haptic]\nkind = \"openhaptics\"\n",
                 "faults.stall[0]",
+            ),
+            (
+                "[faults]\nlate_write = { at = 1.0, every = 0.02, ms = 25.0 }\n",
+                "faults.late_write.ms",
+            ),
+            (
+                "[faults]\nlate_write = { at = 1.0, every = 0.002, ms = 3.0 }\n",
+                "faults.late_write.every",
+            ),
+            (
+                "[faults]\nlate_write = { at = -1.0, every = 0.02, ms = 3.0 }\n",
+                "faults.late_write.at",
+            ),
+            (
+                "[faults]\nlate_write = { at = 1.0, every = 0.02, ms = 3.0 }\n\
+                 [backends.haptic]\nkind = \"openhaptics\"\n",
+                "faults.late_write",
             ),
         ];
         for (toml, key) in cases {

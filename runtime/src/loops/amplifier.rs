@@ -45,9 +45,9 @@ impl Amplifier {
     }
 
     /// Fault injection (`[faults] silent_amplifier`): the same amplifier,
-    /// but it does not say where it stopped pushing (as a real amplifier's
-    /// watchdog does not), so [`reported_zero`](Self::reported_zero) is
-    /// always "pushing".
+    /// but it says nothing of what it applied (as a real amplifier's
+    /// watchdog does not): [`reported_zero`](Self::reported_zero) is
+    /// always "pushing" and [`reported_work`](Self::reported_work) `None`.
     pub fn with_silent(mut self, silent: bool) -> Self {
         self.silent = silent;
         self
@@ -97,6 +97,12 @@ impl Amplifier {
             ),
             _ => (0, [0.0; 3]),
         }
+    }
+
+    /// The device's booked actuator work `work` as its state reports it:
+    /// `None` from a silent amplifier (it says nothing of what it applied).
+    pub fn reported_work(&self, work: f64) -> Option<f64> {
+        (!self.silent).then_some(work)
     }
 
     /// The sequence number of the newest command taken.

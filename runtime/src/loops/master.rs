@@ -24,6 +24,7 @@ use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample, flags};
 
 use super::core_frames::CoreFrames;
+use super::late_write::LateWrites;
 use super::{arr, v3};
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -37,6 +38,7 @@ pub fn haptic_sample(r: &HapticReading) -> HapticSample {
         velocity: r.velocity,
         reengage: r.buttons & 1 != 0,
         released_at: r.released_at,
+        actuator_work: r.actuator_work,
     }
 }
 
@@ -95,6 +97,8 @@ pub struct MasterCounts {
     pub write_errors: u64,
     /// `q(k)` packets sent.
     pub sent: u64,
+    /// Force writes made late by `[faults] late_write`.
+    pub late_writes: u64,
 }
 
 /// The publishers of the master loop.
@@ -122,6 +126,7 @@ pub struct MasterLoop<D: HapticDevice> {
     read_errors: ErrorCounts,
     write_errors: u64,
     sent: u64,
+    late_writes: Option<LateWrites>,
 }
 
 impl<D: HapticDevice> MasterLoop<D> {
@@ -150,7 +155,15 @@ impl<D: HapticDevice> MasterLoop<D> {
             read_errors: ErrorCounts::default(),
             write_errors: 0,
             sent: 0,
+            late_writes: None,
         }
+    }
+
+    /// Fault injection (`[faults] late_write`): some ticks' force writes
+    /// come late.
+    pub fn with_late_writes(mut self, late: Option<LateWrites>) -> Self {
+        self.late_writes = late;
+        self
     }
 
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`) after `dt`
@@ -187,6 +200,10 @@ impl<D: HapticDevice> MasterLoop<D> {
                 inputs.released = 1;
                 inputs.released_position = arr(&x);
             }
+            if let Some(w) = r.actuator_work {
+                inputs.actuator_work_reported = 1;
+                inputs.actuator_work = w;
+            }
             // Packets are taken only when the law will use them (as
             // before the core existed); more than the slots wait a tick.
             if core_in.reading.is_some_and(|s| s.usable()) {
@@ -205,6 +222,14 @@ impl<D: HapticDevice> MasterLoop<D> {
         inputs.n_packets = n as u32;
         let _ = self.out.inputs.publish(now.0, inputs);
         let out = self.core.tick(now, &core_in);
+        // The force goes out first: the device holds the previous one
+        // until it does, and the books charge what it really applied.
+        if let Some(l) = &mut self.late_writes {
+            l.before_write(t);
+        }
+        if self.device.write(t, dt, &out.tau).is_err() {
+            self.write_errors += 1;
+        }
         self.out.frames.publish(now, &core_in, &out);
         if let Some(r) = out.echo.and_then(|i| self.received[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
@@ -217,9 +242,6 @@ impl<D: HapticDevice> MasterLoop<D> {
             if self.out.up.publish(now.0, send).is_ok() {
                 self.sent += 1;
             }
-        }
-        if self.device.write(t, dt, &out.tau).is_err() {
-            self.write_errors += 1;
         }
         let _ = self.out.state.publish(now.0, master_state(&out.books));
     }
@@ -243,6 +265,7 @@ impl<D: HapticDevice> MasterLoop<D> {
             read_errors: self.read_errors,
             write_errors: self.write_errors,
             sent: self.sent,
+            late_writes: self.late_writes.map_or(0, |l| l.count()),
         }
     }
 

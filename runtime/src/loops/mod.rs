@@ -13,6 +13,7 @@
 pub mod amplifier;
 pub mod core_frames;
 pub mod flight;
+pub mod late_write;
 pub mod master;
 pub mod plant;
 pub mod virtual_point;

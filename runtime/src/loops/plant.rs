@@ -279,6 +279,7 @@ impl PlantLoop {
         // re-engage (`[link_cut]`, `[reengage]`), as in the simulator.
         let buttons = u32::from(self.presses.pressed(rel));
         let (zero_force_since_ns, zero_force_position) = self.amplifier.reported_zero();
+        let work = self.amplifier.reported_work(self.phantom.actuator_work());
         let _ = self.haptic_out.publish(
             t_ns,
             HapticState {
@@ -291,6 +292,8 @@ impl PlantLoop {
                 applied_force_seq: self.amplifier.seq(),
                 zero_force_since_ns,
                 zero_force_position,
+                actuator_work_reported: u32::from(work.is_some()),
+                actuator_work: work.unwrap_or(0.0),
                 buttons,
                 ..Default::default()
             },
@@ -328,8 +331,8 @@ impl PlantLoop {
         );
     }
 
-    /// Fault injection (`[faults] silent_amplifier`): the amplifier does
-    /// not say where it stopped pushing.
+    /// Fault injection (`[faults] silent_amplifier`): the amplifier says
+    /// neither where it stopped pushing nor the work it did.
     pub fn with_silent_amplifier(mut self, silent: bool) -> Self {
         self.amplifier = self.amplifier.with_silent(silent);
         self

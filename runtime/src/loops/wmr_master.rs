@@ -17,6 +17,7 @@ use teleop_roles::wmr::{MAX_PACKETS, StickReading, WmrMasterCore, WmrMasterInput
 use teleop_topics::{Publisher, WmrMasterBooks, WmrUpSample, flags};
 
 use super::core_frames::CoreFrames;
+use super::late_write::LateWrites;
 use super::wmr_link::take;
 use crate::link::{EchoSource, LinkReceiver, Received, ReceiverCounts};
 
@@ -46,6 +47,8 @@ pub struct WmrMasterCounts {
     pub malformed: u64,
     /// `q(k)` packets published.
     pub sent: u64,
+    /// Force writes made late by `[faults] late_write`.
+    pub late_writes: u64,
 }
 
 /// The publishers of the WMR master.
@@ -69,6 +72,7 @@ pub struct WmrMasterLoop<D: HapticDevice> {
     inputs: WmrMasterInputs,
     wire: [Option<Received>; MAX_PACKETS],
     counts: WmrMasterCounts,
+    late_writes: Option<LateWrites>,
 }
 
 impl<D: HapticDevice> WmrMasterLoop<D> {
@@ -94,7 +98,15 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
             inputs: WmrMasterInputs::default(),
             wire: [None; MAX_PACKETS],
             counts: WmrMasterCounts::default(),
+            late_writes: None,
         }
+    }
+
+    /// Fault injection (`[faults] late_write`): some ticks' force writes
+    /// come late.
+    pub fn with_late_writes(mut self, late: Option<LateWrites>) -> Self {
+        self.late_writes = late;
+        self
     }
 
     /// One servo tick at `t` (seconds of `CLOCK_MONOTONIC`), `dt` after
@@ -119,6 +131,16 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
         );
         let now = Nanos::from_secs(t);
         let out = self.core.tick(now, &self.inputs);
+        // The force goes out first: the device holds the previous one
+        // until it does.
+        if let Some(l) = &mut self.late_writes {
+            l.before_write(t);
+            self.counts.late_writes = l.count();
+        }
+        let f = Vector3::new(out.force[0], out.force[1], 0.0);
+        if self.device.write(t, dt, &f).is_err() {
+            self.counts.write_errors += 1;
+        }
         self.out.frames.publish(now, &self.inputs, &out);
         if let Some(r) = out.echo.and_then(|i| self.wire[i]) {
             self.echo.accepted(&r.packet, r.received_ns);
@@ -142,10 +164,6 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
             if self.out.up.publish(now, sample).is_ok() {
                 self.counts.sent += 1;
             }
-        }
-        let f = Vector3::new(out.force[0], out.force[1], 0.0);
-        if self.device.write(t, dt, &f).is_err() {
-            self.counts.write_errors += 1;
         }
         let st = &out.state;
         let books = WmrMasterBooks {

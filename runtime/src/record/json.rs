@@ -170,8 +170,9 @@ json_message!(
         applied_force_seq,
         zero_force_since_ns,
         zero_force_position,
-    ],
-    skip[reserved]
+        actuator_work_reported,
+        actuator_work,
+    ]
 );
 
 json_message!(
@@ -216,7 +217,10 @@ json_message!(
         n_packets,
         released,
         released_position,
-    ]
+        actuator_work_reported,
+        actuator_work,
+    ],
+    skip[reserved]
 );
 
 json_message!(

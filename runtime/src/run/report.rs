@@ -431,6 +431,7 @@ fn uav_counts(r: &RunResult) -> serde_json::Map<String, serde_json::Value> {
                 "read_errors": error_counts(&c.read_errors),
                 "received": c.core.received, "accepted": c.core.accepted, "modulated": c.core.modulated,
                 "rejected": c.core.rejected, "sent": c.sent, "releases": c.core.releases,
+                "late_writes": c.late_writes,
                 "frames": receiver(&m.link),
                 "energy_J": m.energy, "watchdog_trips": m.trips,
                 "sessions": link_report::sessions_json(

@@ -167,7 +167,8 @@ pub fn master(
             },
             t0,
             session,
-        ))
+        )
+        .with_late_writes(cfg.rt.faults.late_writes(t0)))
     }
 }
 

@@ -131,6 +131,7 @@ pub struct Phantom {
     params: PhantomParams,
     state: PhantomState,
     applied: Vector3<f64>,
+    actuator_work: f64,
     rejected: u64,
 }
 
@@ -157,6 +158,7 @@ impl Phantom {
             params,
             state,
             applied: Vector3::zeros(),
+            actuator_work: 0.0,
             rejected: 0,
         })
     }
@@ -211,6 +213,7 @@ impl Phantom {
         }
         let applied = self.saturate(&input.command);
         let external = applied + input.human;
+        let encoder_before = self.encoder_position();
         let mut x = SVector::<f64, 6>::new(
             self.state.q.x,
             self.state.q.y,
@@ -246,6 +249,7 @@ impl Phantom {
             qd: x.fixed_rows::<3>(3).into_owned(),
         };
         self.applied = applied;
+        self.actuator_work += applied.dot(&(self.encoder_position() - encoder_before));
         Ok(())
     }
 
@@ -280,6 +284,15 @@ impl Phantom {
     /// (the saturated command).
     pub fn applied_force(&self) -> Vector3<f64> {
         self.applied
+    }
+
+    /// `∫τᵀdq` of the applied (saturated) actuator force since the start,
+    /// summed per step over the encoder positions \[J\]: the work the
+    /// device's driver books from what it applied, which the master's
+    /// books take instead of assuming its own force held
+    /// ([`HapticMaster::measured_work`](teleop_control::master::HapticMaster::measured_work)).
+    pub fn actuator_work(&self) -> f64 {
+        self.actuator_work
     }
 
     /// `q` as the encoders report it: rounded to `resolution` per axis.

@@ -214,6 +214,7 @@ fn counts(r: &WmrRunResult) -> serde_json::Map<String, serde_json::Value> {
                 "malformed": c.malformed,
                 "received": m.received, "accepted": m.accepted, "modulated": m.modulated,
                 "rejected": m.rejected, "sent": c.sent, "releases": m.releases,
+                "late_writes": c.late_writes,
                 "frames": receiver(&m.link), "frames_lost": m.frames_lost,
                 "watchdog_trips": m.trips,
                 "sessions": link_report::gate_json(m.session, c.sent, &m.sessions),

@@ -133,7 +133,8 @@ pub fn master(
             ),
         };
         let core = master_core(s, started).map_err(e("master"))?;
-        Ok(WmrMasterLoop::new(core, device, down, ports, session))
+        Ok(WmrMasterLoop::new(core, device, down, ports, session)
+            .with_late_writes(cfg.rt.faults.late_writes(t0)))
     }
 }
 

@@ -364,6 +364,7 @@ pub(super) fn run(
                     velocity: qd,
                     reengage: presses.pressed(t),
                     released_at: None,
+                    actuator_work: Some(phantom.actuator_work()),
                 }),
                 ..Default::default()
             };
