@@ -57,6 +57,7 @@ fn round_trip_within_the_model(
 
 /// Run, assert it passed, and return the log.
 fn run(dir: &Path, config: &Path, duration: &str) -> String {
+    let _one = common::one_run_at_a_time();
     let out = Command::new(teleop())
         .args(["run", "--duration", duration])
         .arg("--namespace")

@@ -327,6 +327,7 @@ fn check_stream(r: &serde_json::Value, topic: &str) {
 
 #[test]
 fn live_view_streams_the_recorded_channels_to_a_websocket_client() {
+    let _one = common::one_run_at_a_time();
     let py = common::python_with(&[("websockets", "websockets"), ("mcap", "mcap")]);
     let dir = scratch("stream");
     let file = dir.join("run.mcap");
@@ -406,6 +407,7 @@ fn live_view_streams_the_recorded_channels_to_a_websocket_client() {
 
 #[test]
 fn a_client_that_stops_reading_never_holds_up_the_recorder() {
+    let _one = common::one_run_at_a_time();
     let py = common::python_with(&[("websockets", "websockets")]);
     let dir = scratch("stall");
     let addr = free_addr().to_string();
@@ -451,6 +453,7 @@ fn a_client_that_stops_reading_never_holds_up_the_recorder() {
 
 #[test]
 fn a_port_in_use_stops_the_run_before_any_loop_with_exit_2() {
+    let _one = common::one_run_at_a_time();
     let taken = TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap().to_string();
     let dir = scratch("inuse");
@@ -473,6 +476,7 @@ fn a_port_in_use_stops_the_run_before_any_loop_with_exit_2() {
 /// is compared with the truth stream it draws).
 #[test]
 fn a_wmr_run_streams_its_robot_trace_and_scene_live() {
+    let _one = common::one_run_at_a_time();
     let py = common::python_with(&[("websockets", "websockets")]);
     let dir = scratch("wmr");
     let addr = free_addr().to_string();

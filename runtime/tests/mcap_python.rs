@@ -407,6 +407,7 @@ fn sim_recording_to_a_full_disk_names_the_file() {
 
 #[test]
 fn run_recording_opens_with_python_mcap() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("run");
     let file = dir.join("run.mcap");
     let ns = format!("mcap{}", std::process::id());
@@ -459,6 +460,7 @@ fn run_recording_opens_with_python_mcap() {
 #[cfg(target_os = "linux")]
 #[test]
 fn run_recording_write_error_stops_the_recorder_not_the_loops() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("efbig");
     let file = dir.join("big.mcap");
     let ns = format!("mcapbig{}", std::process::id());

@@ -158,6 +158,7 @@ fn nudge(
 /// held but replayed as held differs (the record is what builds the core).
 #[test]
 fn a_wmr_run_replays_through_fresh_cores_and_an_altered_tick_differs() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("replay-wmr-rt");
     let file = dir.join("run.mcap");
     let ns = format!("replaywmr{}", std::process::id());
@@ -263,6 +264,7 @@ fn first_frame(file: &Path, topic: &str, from: usize, pick: impl Fn(&[u8]) -> bo
 /// and a recording without the `cores` record, are refused.
 #[test]
 fn a_run_replays_identically_and_an_altered_input_differs_at_its_tick() {
+    let _one = common::one_run_at_a_time();
     let dir = scratch("replay-rt");
     let file = dir.join("run.mcap");
     let ns = format!("replay{}", std::process::id());

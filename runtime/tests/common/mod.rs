@@ -449,7 +449,8 @@ impl Csv {
 /// other's of equal rank (FIFO does not time-slice), which no deployment
 /// does: a full-suite run on 2026-12-22 saw a master 51 ms late and a
 /// storage shortfall of 1.5 mJ that way (`run_processes`, two of its runs
-/// at once).
+/// at once), and CI's `link_emulated` a master preempted inside its ticks
+/// (which the books now charge exactly: `energy_stall.rs`, late writes).
 pub fn one_run_at_a_time() -> std::sync::MutexGuard<'static, ()> {
     static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     ONE.lock().unwrap_or_else(|e| e.into_inner())
