@@ -30,6 +30,8 @@ pub mod select;
 #[cfg(feature = "sim")]
 pub mod sim;
 
+#[cfg(feature = "openhaptics")]
+mod actuator_work;
 #[cfg(feature = "asctec")]
 pub mod asctec;
 #[cfg(any(feature = "asctec", feature = "pioneer"))]

@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 
+use crate::actuator_work::ActuatorWork;
 use crate::error::{Error, ErrorKind, ErrorType};
 use crate::lifecycle::{Lifecycle, LifecycleState, State, TransitionError};
 use crate::traits::{HapticDevice, HapticLimits, HapticReading};
@@ -374,6 +375,7 @@ pub struct OpenHaptics {
     max_force: f64,
     life: LifecycleState,
     clock: Monotonic,
+    work: ActuatorWork,
 }
 
 impl fmt::Debug for OpenHaptics {
@@ -400,6 +402,7 @@ impl OpenHaptics {
             max_force,
             life: LifecycleState::new(),
             clock: Monotonic::new(),
+            work: ActuatorWork::default(),
         }
     }
 
@@ -410,15 +413,28 @@ impl OpenHaptics {
     }
 
     /// One frame setting `force` (N).
-    fn force_frame(&self, force: &[f64; 3]) -> Result<(), OpenHapticsError> {
+    /// One frame that reads the tip and sets `force`: the amplifier holds
+    /// it from there on, which the actuator's work books (unknown if the
+    /// frame failed).
+    fn force_frame(&mut self, force: &[f64; 3]) -> Result<(), OpenHapticsError> {
         let api = self.api()?;
-        // SAFETY: valid handle; `force` holds the 3 doubles HD_CURRENT_FORCE takes.
+        let mut p = [f64::NAN; 3];
+        // SAFETY: valid handle; `p` and `force` hold the 3 doubles
+        // HD_CURRENT_POSITION and HD_CURRENT_FORCE take.
         unsafe {
             (api.begin_frame)(self.handle);
+            (api.get_doublev)(HD_CURRENT_POSITION, p.as_mut_ptr());
             (api.set_doublev)(HD_CURRENT_FORCE, force.as_ptr());
             (api.end_frame)(self.handle);
         }
-        api.check("hdSetDoublev(HD_CURRENT_FORCE)")
+        let done = api.check("hdSetDoublev(HD_CURRENT_FORCE)");
+        let q = Vector3::from(p) * 1e-3;
+        if done.is_ok() && q.iter().all(|v| v.is_finite()) {
+            self.work.holds(&q, &Vector3::from(*force));
+        } else {
+            self.work.unknown();
+        }
+        done
     }
 
     fn shutdown(&mut self) {
@@ -560,8 +576,11 @@ impl HapticDevice for OpenHaptics {
             position,
             velocity,
             buttons: b as u32,
-            // The servo loop's amplifier does not say when it lets go.
+            // The servo loop's amplifier does not say when it lets go;
+            // the forces this driver wrote and the positions it read
+            // between them say what it applied.
             released_at: None,
+            actuator_work: self.work.at(&position),
         })
     }
 
@@ -678,6 +697,7 @@ mod tests {
             assert!((r.position - want).norm() < 1e-12, "{k}: {:?}", r.position);
             assert!((r.velocity - Vector3::new(1.0, 0.0, -0.5)).norm() < 1e-12);
             assert_eq!(r.buttons, u32::from(k >= 3));
+            assert_eq!(r.actuator_work, None, "no force written yet");
         }
         // Time going back is refused.
         assert!(d.read(0.0, 1e-3).is_err());
@@ -698,6 +718,11 @@ mod tests {
             "refused forces never reach the device"
         );
         d.write(0.004, 1e-3, &f).unwrap();
+        // The force written in frame 5 held up to the read in frame 6: the
+        // tip moved (1, 0, −0.5) mm, f·Δq = (0.5 − 1.0) mJ.
+        let r = d.read(0.0045, 1e-3).unwrap();
+        let w = r.actuator_work.expect("booked once a force was written");
+        assert!((w + 0.5e-3).abs() < 1e-15, "actuator work {w}");
         d.write(0.005, 1e-3, &(-f)).unwrap();
         assert_eq!(fake.forces(), vec![[0.5, -1.0, 2.0], [-0.5, 1.0, -2.0]]);
 
