@@ -251,6 +251,13 @@ fn ipc_md(md: &mut String, r: &IpcReport) {
         if c.tx.missed > 0 {
             note.push_str(&format!(" sender missed {} periods", c.tx.missed));
         }
+        if !c.discarded_misses.is_empty() {
+            note.push_str(&format!(
+                " measured again: {} attempt(s) discarded, the sender missed {:?} periods",
+                c.discarded_misses.len(),
+                c.discarded_misses
+            ));
+        }
         if c.tx.echo_timeouts > 0 {
             note.push_str(&format!(" {} echo timeouts", c.tx.echo_timeouts));
         }

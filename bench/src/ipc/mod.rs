@@ -118,7 +118,22 @@ pub struct CaseResult {
     pub tx: TxResult,
     /// Why it has no result.
     pub error: Option<String>,
+    /// Paced runs measured again because the sender missed periods
+    /// ([`DISTURBED_RETRIES`]): the misses of each discarded attempt.
+    #[serde(default)]
+    pub discarded_misses: Vec<u64>,
 }
+
+/// A paced run whose sender missed periods was measured while the host
+/// took the sender's CPU away, not the transport's latency: a quick CI
+/// run on 2026-12-22 had one typed-topic half (sender missed 2 periods)
+/// at a 159 µs median against its other half's 71 µs and raw iceoryx2's
+/// 48-59 µs, right after the test build wrote its 10 GB, and failed the
+/// typed-vs-raw check; three quiet reruns measured 0.96-1.01. Such a run
+/// is measured again, up to this many times, and the report lists the
+/// discarded attempts. A transport that is itself slow (`--inject
+/// typed=US`) misses no sender period and still fails the check.
+pub const DISTURBED_RETRIES: usize = 2;
 
 /// The whole part.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -380,6 +395,7 @@ pub fn run(cfg: &BenchConfig, quick: bool, inject: Inject) -> IpcReport {
                     "measured apart: cargo run --release -p teleop-runtime --features zenoh --example zenoh_hop"
                         .into(),
                 ),
+                discarded_misses: Vec::new(),
             });
             continue;
         }
@@ -390,22 +406,35 @@ pub fn run(cfg: &BenchConfig, quick: bool, inject: Inject) -> IpcReport {
             case.waiting,
             case.samples
         );
-        let (rx, tx, error) = match run_case(&case, cfg, &i.to_string()) {
-            Ok((rx, tx)) => {
-                let e = rx.error.clone().or(tx.error.clone());
-                (rx, tx, e)
+        let mut discarded_misses = Vec::new();
+        let (rx, tx, error) = loop {
+            let attempt = match run_case(&case, cfg, &i.to_string()) {
+                Ok((rx, tx)) => {
+                    let e = rx.error.clone().or(tx.error.clone());
+                    (rx, tx, e)
+                }
+                Err(e) => (
+                    RxResult::default(),
+                    TxResult::default(),
+                    Some(e.to_string()),
+                ),
+            };
+            let disturbed = case.pacing == Pacing::Paced && attempt.1.missed > 0;
+            if !disturbed || discarded_misses.len() == DISTURBED_RETRIES {
+                break attempt;
             }
-            Err(e) => (
-                RxResult::default(),
-                TxResult::default(),
-                Some(e.to_string()),
-            ),
+            eprintln!(
+                "ipc: the sender missed {} periods: measured again",
+                attempt.1.missed
+            );
+            discarded_misses.push(attempt.1.missed);
         };
         out.push(CaseResult {
             case,
             rx,
             tx,
             error,
+            discarded_misses,
         });
     }
     IpcReport {
