@@ -118,7 +118,8 @@ fn uav_reads_allocate_nothing_and_commands_one_per_sample() {
         }
         let command = UavCommand {
             thrust: if k % 45 == 3 { -1.0 } else { 6.9 },
-            rates: Vector3::new(0.1, 0.0, -0.1),
+            body_rates: Vector3::new(0.1, 0.0, -0.1),
+            ..UavCommand::default()
         };
         let (r, nr) = counted(|| uav.read(t, 0.02));
         let (w, nw) = counted(|| uav.write(t, 0.02, &command));

@@ -9,7 +9,7 @@ use teleop_runtime::link::{
     ChannelTransport, EchoSource, LinkReceiver, Outbound, Relay, SendError, Transport,
     TransportStats,
 };
-use teleop_sim::channel::{ChannelParams, Direction as ChannelDirection};
+use teleop_sim::channel::{ChannelParams, LinkStream};
 use teleop_topics::{DownSample, LinkEcho, UpSample, WireFrame, open_node, streams};
 
 /// The master's and the slave's sessions in these tests.
@@ -53,7 +53,7 @@ fn packets_cross_the_emulated_link_after_their_delay_and_decode() {
         params(
             "send_period = 0.005\ndelay = { kind = \"constant\", delay = 0.15 }\nloss = { kind = \"none\" }\nduplicate_probability = 0.0",
         ),
-        ChannelDirection::MasterToSlave.rng(1),
+        Direction::Up.rng(1),
     )
     .unwrap();
     let mut relay = Relay::new(
@@ -108,7 +108,7 @@ fn a_cut_drops_what_is_sent_inside_it_and_counts_it() {
         Some(node.subscriber(&streams::MASTER_TO_SLAVE).unwrap()),
         ChannelTransport::new(
             params("delay = { kind = \"constant\", delay = 0.0 }\nloss = { kind = \"none\" }\nduplicate_probability = 0.0"),
-            ChannelDirection::MasterToSlave.rng(1),
+            Direction::Up.rng(1),
         )
         .unwrap(),
         Some(node.publisher(&streams::SLAVE_FROM_MASTER).unwrap()),
@@ -271,7 +271,7 @@ fn a_replayed_packet_of_a_retired_session_is_refused() {
         };
         encode(&u.to_packet()).unwrap().to_vec()
     };
-    let reengage = teleop_topics::flags::REENGAGE;
+    let reengage = teleop_link::wire::flags::REENGAGE;
     let frames = vec![
         packet(old, 100, 0.01, 0),
         packet(old, 101, 0.01, 0),
@@ -324,7 +324,7 @@ fn a_replayed_packet_of_a_retired_session_is_refused() {
 fn the_master_measures_the_round_trip_from_the_slaves_echoes() {
     let ns_ = namespace("relay-rtt");
     let node = open_node(&ns_, "t").unwrap();
-    let channel = |delay: f64, dir: ChannelDirection| {
+    let channel = |delay: f64, dir: Direction| {
         ChannelTransport::new(
             params(&format!(
                 "send_period = 0.005\ndelay = {{ kind = \"constant\", delay = {delay} }}\nloss = {{ kind = \"none\" }}\nduplicate_probability = 0.0"
@@ -338,13 +338,13 @@ fn the_master_measures_the_round_trip_from_the_slaves_echoes() {
     let mut relay_up = Relay::new(
         "master_to_slave",
         Some(node.subscriber(&streams::MASTER_TO_SLAVE).unwrap()),
-        channel(0.10, ChannelDirection::MasterToSlave),
+        channel(0.10, Direction::Up),
         Some(node.publisher(&streams::SLAVE_FROM_MASTER).unwrap()),
     );
     let mut relay_down = Relay::new(
         "slave_to_master",
         Some(node.subscriber(&streams::SLAVE_TO_MASTER).unwrap()),
-        channel(0.15, ChannelDirection::SlaveToMaster),
+        channel(0.15, Direction::Down),
         Some(node.publisher(&streams::MASTER_FROM_SLAVE).unwrap()),
     );
     let mut slave_in = LinkReceiver::new(

@@ -1,7 +1,7 @@
 //! The simulated clock and the lockstep multi-rate scheduler.
 //!
-//! Every loop of the system runs at its own period (DESIGN.md "Loops and
-//! rates", thesis ch. 5.1-5.2): the haptic servo at 1 ms, the WMR servo at
+//! Every loop of the system runs at its own period (thesis ch. 5.1-5.2;
+//! the loop table of `README.md`): the haptic servo at 1 ms, the WMR servo at
 //! 2 ms, the virtual environment and the Vicon at 10 ms, the UAV backstepping
 //! and its command link at 20 ms, plus the plant integration step. In sim all
 //! of them are stepped in lockstep on one [`SimClock`] whose tick is the

@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 
 use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use teleop_link::wire::Direction;
 
 use crate::channel::Channel;
 
@@ -86,15 +87,6 @@ impl LinkSummary {
             fresh_separation: s.fresh_separation.mean(),
         }
     }
-}
-
-/// Which way a packet travels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Way {
-    /// Master → slave.
-    Up,
-    /// Slave → master.
-    Down,
 }
 
 /// Why recorded inputs cannot be played.
@@ -339,24 +331,24 @@ impl<'a> Deck<'a> {
 
     /// The next sequence number delivered `way` this step: `live()`'s
     /// (the channel's), or the tape's next one.
-    fn delivered(&mut self, way: Way, live: impl FnOnce() -> Option<u64>) -> Option<u64> {
+    fn delivered(&mut self, way: Direction, live: impl FnOnce() -> Option<u64>) -> Option<u64> {
         if self.playing() {
             let i = match way {
-                Way::Up => &mut self.up,
-                Way::Down => &mut self.down,
+                Direction::Up => &mut self.up,
+                Direction::Down => &mut self.down,
             };
             let at = *i;
             *i += 1;
             return self.now().and_then(|s| match way {
-                Way::Up => s.up.get(at).copied(),
-                Way::Down => s.down.get(at).copied(),
+                Direction::Up => s.up.get(at).copied(),
+                Direction::Down => s.down.get(at).copied(),
             });
         }
         let seq = live();
         if let (Some(seq), Some(s)) = (seq, self.recording()) {
             match way {
-                Way::Up => s.up.push(seq),
-                Way::Down => s.down.push(seq),
+                Direction::Up => s.up.push(seq),
+                Direction::Down => s.down.push(seq),
             }
         }
         seq
@@ -398,13 +390,13 @@ pub trait Numbered: Copy {
 /// model's; played, the tape's, looked up among the packets sent.
 pub struct TapedChannel<P> {
     channel: Channel<P>,
-    way: Way,
+    way: Direction,
     sent: BTreeMap<u64, P>,
 }
 
 impl<P: Numbered> TapedChannel<P> {
     /// `channel`, carrying packets `way`.
-    pub fn new(channel: Channel<P>, way: Way) -> Self {
+    pub fn new(channel: Channel<P>, way: Direction) -> Self {
         Self {
             channel,
             way,
@@ -472,8 +464,10 @@ mod tests {
     fn a_recorded_run_plays_back_the_same_inputs() {
         let params = ChannelParams::default();
         let run = |deck: &mut Deck<'_>| -> Result<Vec<(u64, f64, bool)>, TapeError> {
-            let mut ch =
-                TapedChannel::new(Channel::new(params.clone(), Rng::new(5)).unwrap(), Way::Up);
+            let mut ch = TapedChannel::new(
+                Channel::new(params.clone(), Rng::new(5)).unwrap(),
+                Direction::Up,
+            );
             let mut rng = Rng::new(9);
             let mut seen = Vec::new();
             for k in 0..400u64 {

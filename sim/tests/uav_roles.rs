@@ -4,12 +4,11 @@
 //! flight role's refusals and loss of the motion capture.
 
 use nalgebra::{Rotation3, Vector3};
+use teleop_control::uav::UavCommand;
 use teleop_control::uav::{DesiredTrajectory, MocapEstimator};
 use teleop_control::watchdog::LinkState;
 use teleop_roles::Nanos;
-use teleop_roles::uav::flight::{
-    Command, Desired, FRAME_TIMEOUT, FlightCounts, MocapEnd, MocapFrame,
-};
+use teleop_roles::uav::flight::{Desired, FRAME_TIMEOUT, FlightCounts, MocapEnd, MocapFrame};
 use teleop_roles::uav::virtual_environment::{UavEstimate, UpPacket, VeCounts, VeState};
 use teleop_roles::uav::{
     Flight, FlightInputs, FlightOutputs, VeInputs, VeSettings, VirtualEnvironment,
@@ -335,7 +334,7 @@ fn fly_with(
     (ticks, core.counts())
 }
 
-fn fly(desired: Option<Desired>) -> (Vec<Option<Command>>, FlightCounts) {
+fn fly(desired: Option<Desired>) -> (Vec<Option<UavCommand>>, FlightCounts) {
     let (ticks, counts) = fly_with(desired, u64::MAX, u64::MAX, Vector3::zeros());
     (ticks.iter().map(|t| t.command).collect(), counts)
 }

@@ -42,7 +42,7 @@ pub use flight_inputs::{FLIGHT_MAX_FRAMES, FlightInputs, mocap_end};
 pub use frame::{FRAME_CAPACITY, WireFrame};
 pub use haptic::{HapticForce, HapticState};
 pub use header::{Header, Stamped};
-pub use link::{DownSample, LinkEcho, UpSample, flags};
+pub use link::{DownSample, LinkEcho, UpSample};
 pub use master::MasterState;
 pub use master_inputs::{MASTER_MAX_PACKETS, MasterInputs};
 pub use node::{Node, NodeError, dead_nodes, dead_nodes_of, open_node};

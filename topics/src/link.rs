@@ -7,13 +7,6 @@ use iceoryx2::prelude::*;
 
 use crate::header::{Header, stamped};
 
-/// Bits of the packets' `flags` field.
-pub mod flags {
-    /// The operator asks to re-engage after a link loss (§ watchdog): a
-    /// deliberate action, never set automatically.
-    pub const REENGAGE: u32 = 1 << 0;
-}
-
 /// The sender's session and its echo of the peer's newest accepted packet
 /// (wire format v2; the link relay copies them into the packet).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
@@ -47,7 +40,7 @@ pub struct UpSample {
     /// `CLOCK_MONOTONIC` ns of the device reading `q(k)` came from (traces
     /// a haptic sample to the UAV command it caused).
     pub origin_t_ns: u64,
-    /// [`flags`] bits.
+    /// The wire's flag bits (`teleop_link::wire::flags`).
     pub flags: u32,
     /// Reserved, zero.
     pub reserved: u32,
@@ -65,7 +58,7 @@ pub struct DownSample {
     pub link: LinkEcho,
     /// `y(k) = (ẋ − ∂φ_o/∂pᵀ)/η` \[m\].
     pub y: [f64; 3],
-    /// [`flags`] bits.
+    /// The wire's flag bits (`teleop_link::wire::flags`).
     pub flags: u32,
     /// Reserved, zero.
     pub reserved: u32,

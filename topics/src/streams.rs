@@ -1,4 +1,4 @@
-//! Every stream of a run (DESIGN.md, "Topics") with its settings and the
+//! Every stream of a run (`docs/architecture.md`) with its settings and the
 //! reason for them.
 //!
 //! All streams use safe overflow: no real-time publisher ever blocks on a

@@ -38,7 +38,7 @@ pub struct VpInputs {
     pub packet_origin_t_ns: [u64; VP_MAX_PACKETS],
     /// Their samples (the master's position) \[m\].
     pub packet_sample: [[f64; 3]; VP_MAX_PACKETS],
-    /// Their flags (`flags::REENGAGE`, ...).
+    /// Their flags (`teleop_link::wire::flags`).
     pub packet_flags: [u32; VP_MAX_PACKETS],
     /// 1 if an estimate sample was read this tick (0: none new, or a
     /// read error; the loop keeps the last).

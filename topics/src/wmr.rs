@@ -124,7 +124,7 @@ macro_rules! wmr_packet {
             pub origin_t_ns: u64,
             /// `teleop_control::wmr::PacketFlags` (fault, mode).
             pub law_flags: u32,
-            /// Wire flags (`flags::REENGAGE`).
+            /// Wire flags (`teleop_link::wire::flags`).
             pub flags: u32,
         }
     )*};

@@ -8,7 +8,7 @@ use super::saturation::{accounting_velocity, saturate_norm};
 use crate::error::ParamError;
 use crate::pspm::{Accepted, Excess, Pspm, Rejection, SequenceGate, half_norm_sq};
 
-/// The law (4.36) with the erratum of DESIGN.md:
+/// The law (4.36) with erratum 4 of `docs/errata.md`:
 /// `τ = −B q̇ − K₁ q − K (q − ȳ(k))` (the thesis prints `−K₁q̇`, but its
 /// storage (4.39) and its steady state (4.40) both need the spring `K₁q`).
 /// Diagonal gains as vectors; no guard (the caller checks finiteness).

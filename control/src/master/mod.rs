@@ -6,7 +6,7 @@
 //!
 //! - [`HapticMaster`]: `τ = −B q̇ − K₁ q − K (q − ȳ(k))`, one `Pspm<3>`
 //!   with its excess discarded, `y(k)` the received feedback (4.35).
-//!   **Erratum** (DESIGN.md): (4.36) prints `−K₁q̇`; the centring term is
+//!   **Erratum** (`docs/errata.md`, item 4): (4.36) prints `−K₁q̇`; the centring term is
 //!   `−K₁q`, as the storage of (4.39) and the steady state (4.40) require.
 //! - [`predicted_free_flight_force`], [`predicted_contact_force`]: Th. 4.2
 //!   ii a)/b) for the simulator's tests.

@@ -142,7 +142,7 @@ impl<const N: usize> PspmCore<N> {
         let credited = self.params.shuffle_scale * delta_e_in;
         let before = half_norm_sq(&self.stiffness, &(x - self.set_position));
         // Available energy at t_k: the right-hand side of (2.4), written as
-        // the ellipsoid level of DESIGN.md's erratum on (2.3)-(2.4).
+        // the ellipsoid level of erratum 5 (`docs/errata.md`) on (2.3)-(2.4).
         let mut level = self.reservoir.level() + credited + d_min + before;
         let mut deficit = 0.0;
         if level < 0.0 {

@@ -46,8 +46,12 @@ impl CommandFlags {
 }
 
 /// Command for the quadrotor's low-level controller: collective thrust `λ`
-/// along `−R e₃` and body rates `ω`, the inputs of (4.1)-(4.2).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+/// along `−R e₃` and body rates `ω`, the inputs of (4.1)-(4.2). The one
+/// command type from the law through the flight core to the vehicle's
+/// driver (`teleop_drivers::traits::Uav::write`, which writes thrust and
+/// rates; the flags are for the loop's counts). The default is no thrust,
+/// no rates, no flags.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct UavCommand {
     /// Collective thrust `λ` (N), within `[lambda_min, lambda_max]`.
     pub thrust: f64,

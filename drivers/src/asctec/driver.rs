@@ -52,9 +52,9 @@ impl Scaling {
         };
         CtrlInput {
             // Roll about x, pitch about y, yaw about z (body rates).
-            pitch: stick(c.rates.y),
-            roll: stick(c.rates.x),
-            yaw: stick(c.rates.z),
+            pitch: stick(c.body_rates.y),
+            roll: stick(c.body_rates.x),
+            yaw: stick(c.body_rates.z),
             thrust: (c.thrust / self.thrust_full_scale * 4095.0)
                 .round()
                 .clamp(0.0, 4095.0) as i16,
@@ -486,7 +486,7 @@ impl Uav for Asctec {
         }
         validate::cycle(time, period)?;
         validate::in_range(command.thrust, 0.0, self.scaling.thrust_full_scale)?;
-        validate::all_within(command.rates.iter(), self.max_rate)?;
+        validate::all_within(command.body_rates.iter(), self.max_rate)?;
         let c = self.scaling.to_ctrl(command);
         self.send_ctrl(&c)
     }

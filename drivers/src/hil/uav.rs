@@ -222,9 +222,9 @@ impl Uav for UavOverTopics {
         active(&self.life)?;
         validate::cycle(time, period)?;
         validate::in_range(command.thrust, 0.0, self.config.max_thrust)?;
-        validate::all_within(command.rates.iter(), self.config.max_rate)?;
+        validate::all_within(command.body_rates.iter(), self.config.max_rate)?;
         self.now_ns = self.now_ns.max(t_ns(time));
-        let r = command.rates;
+        let r = command.body_rates;
         self.publish(command.thrust, [r.x, r.y, r.z], false)
     }
 
@@ -271,7 +271,8 @@ mod tests {
         assert!(!s.armed && !s.flying && s.battery_voltage == 11.1, "{s:?}");
         let cmd = UavCommand {
             thrust: 7.0,
-            rates: Vector3::new(0.1, -0.2, 0.3),
+            body_rates: Vector3::new(0.1, -0.2, 0.3),
+            ..UavCommand::default()
         };
         assert_eq!(
             uav.write(T0, DT, &cmd).unwrap_err().kind(),
@@ -302,7 +303,7 @@ mod tests {
                 ..cmd
             },
             UavCommand {
-                rates: Vector3::new(0.0, 4.0, 0.0),
+                body_rates: Vector3::new(0.0, 4.0, 0.0),
                 ..cmd
             },
         ] {

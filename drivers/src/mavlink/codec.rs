@@ -170,9 +170,9 @@ pub fn attitude_target(
     MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
         time_boot_ms,
         q: [1.0, 0.0, 0.0, 0.0],
-        body_roll_rate: command.rates.x as f32,
-        body_pitch_rate: command.rates.y as f32,
-        body_yaw_rate: command.rates.z as f32,
+        body_roll_rate: command.body_rates.x as f32,
+        body_pitch_rate: command.body_rates.y as f32,
+        body_yaw_rate: command.body_rates.z as f32,
         thrust: thrust as f32,
         target_system,
         target_component,
@@ -231,7 +231,8 @@ pub(in crate::mavlink) mod tests {
     fn round_trip_and_setpoint_fields() {
         let cmd = UavCommand {
             thrust: 15.0,
-            rates: Vector3::new(0.5, -0.25, 1.0),
+            body_rates: Vector3::new(0.5, -0.25, 1.0),
+            ..UavCommand::default()
         };
         let msg = attitude_target(1, 1, 1234, &cmd, 30.0);
         let bytes = encode(hdr(255, 7), &msg);

@@ -580,7 +580,7 @@ impl Uav for Mavlink {
         }
         validate::cycle(time, period)?;
         validate::in_range(command.thrust, 0.0, self.config.max_thrust)?;
-        validate::all_within(command.rates.iter(), self.config.max_rate)?;
+        validate::all_within(command.body_rates.iter(), self.config.max_rate)?;
         let due = 1.0 / self.config.stream_rate;
         // A small tolerance so that a loop at exactly the stream rate
         // sends every cycle despite rounding.

@@ -113,10 +113,10 @@ impl Uav for Quadrotor {
         validate::cycle(time, period)?;
         let lim = self.limits();
         validate::in_range(command.thrust, 0.0, lim.max_thrust)?;
-        validate::all_within(command.rates.iter(), lim.max_rate)?;
+        validate::all_within(command.body_rates.iter(), lim.max_rate)?;
         let input = QuadrotorInput {
             thrust: command.thrust,
-            rates: command.rates,
+            rates: command.body_rates,
             disturbance: self.disturbance,
         };
         Ok(self.plant.step(period, &input)?)
@@ -149,7 +149,8 @@ mod tests {
         let mut u = Quadrotor::new(params, state, 3.0, 11.1).unwrap();
         let cmd = UavCommand {
             thrust: hover,
-            rates: Vector3::zeros(),
+            body_rates: Vector3::zeros(),
+            ..UavCommand::default()
         };
         assert_eq!(
             u.write(0.0, 0.02, &cmd).unwrap_err().kind(),
@@ -169,11 +170,11 @@ mod tests {
                 ..cmd
             },
             UavCommand {
-                rates: Vector3::new(0.0, f64::INFINITY, 0.0),
+                body_rates: Vector3::new(0.0, f64::INFINITY, 0.0),
                 ..cmd
             },
             UavCommand {
-                rates: Vector3::new(0.0, 10.0, 0.0),
+                body_rates: Vector3::new(0.0, 10.0, 0.0),
                 ..cmd
             },
         ] {

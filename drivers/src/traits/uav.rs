@@ -1,17 +1,11 @@
 //! Quadrotor UAV commanded by collective thrust and body rates.
 
-use nalgebra::Vector3;
-
 use crate::lifecycle::Lifecycle;
 
-/// Collective thrust and body rates, the input of (4.15).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct UavCommand {
-    /// Collective thrust, N (≥ 0).
-    pub thrust: f64,
-    /// Body rates (roll, pitch, yaw), rad/s.
-    pub rates: Vector3<f64>,
-}
+/// Collective thrust and body rates, the input of (4.15): the law's own
+/// command type (a driver writes `thrust` and `body_rates`; the law's
+/// `flags` are for the loop's counts).
+pub use teleop_control::uav::UavCommand;
 
 /// Validated vehicle status.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

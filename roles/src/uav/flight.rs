@@ -7,6 +7,7 @@
 use nalgebra::{Rotation3, Vector3};
 use teleop_control::uav::{
     Backstepping, BacksteppingParams, DesiredTrajectory, EstimatorParams, MocapEstimator,
+    UavCommand,
 };
 
 use super::virtual_environment::{UavEstimate, VeState};
@@ -103,16 +104,6 @@ pub struct FlightInputs {
     pub desired: Option<Desired>,
 }
 
-/// A command to the vehicle (4.15)-(4.17): collective thrust and body
-/// rates.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Command {
-    /// Collective thrust `λ` \[N\].
-    pub thrust: f64,
-    /// Body rates `ω` \[rad/s\].
-    pub rates: Vector3<f64>,
-}
-
 /// The estimate and command of a flight tick.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FlightEstimate {
@@ -125,7 +116,7 @@ pub struct FlightEstimate {
     /// The command carried a saturation flag.
     pub saturated: bool,
     /// The command (zero if none was sent).
-    pub command: Command,
+    pub command: UavCommand,
     /// Bad frames and bad desired trajectories so far.
     pub bad_inputs: u64,
     /// The device-reading time of the `q(k)` behind the trajectory.
@@ -149,7 +140,7 @@ impl FlightEstimate {
 pub struct FlightOutputs {
     /// The command to write to the vehicle (`None`: write nothing, the
     /// vehicle is lost and its own failsafe takes over).
-    pub command: Option<Command>,
+    pub command: Option<UavCommand>,
     /// The estimate to publish.
     pub estimate: FlightEstimate,
 }
@@ -259,10 +250,10 @@ impl Flight {
         }
         let estimate = self.estimator.estimate(t);
         let command = match estimate {
-            Some(_) if self.landed => {
-                let idle = self.controller.params().lambda_min;
-                Some((idle, Vector3::zeros(), false))
-            }
+            Some(_) if self.landed => Some(UavCommand {
+                thrust: self.controller.params().lambda_min,
+                ..UavCommand::default()
+            }),
             Some(state) => {
                 let fresh = now.since(self.desired_t) <= DESIRED_TIMEOUT;
                 if !fresh {
@@ -275,8 +266,7 @@ impl Flight {
                     // Safe state: hold where the UAV is.
                     DesiredTrajectory::hold(*self.hold.get_or_insert(state.position))
                 };
-                let c = self.controller.step(inputs.dt.secs(), &state, &desired);
-                Some((c.thrust, c.body_rates, !c.flags.is_empty()))
+                Some(self.controller.step(inputs.dt.secs(), &state, &desired))
             }
             None if self.lost => {
                 self.counts.lost_ticks += 1;
@@ -285,21 +275,24 @@ impl Flight {
             None => {
                 self.counts.blind_ticks += 1;
                 self.controller.hover();
-                Some((self.controller.thrust(), Vector3::zeros(), false))
+                Some(UavCommand {
+                    thrust: self.controller.thrust(),
+                    ..UavCommand::default()
+                })
             }
         };
-        let (thrust, rates, saturated) = command.unwrap_or((0.0, Vector3::zeros(), false));
+        let c = command.unwrap_or_default();
+        let saturated = !c.flags.is_empty();
         self.counts.saturated += u64::from(saturated);
         if command.is_some() {
-            self.estimator.command(t, thrust, &rates);
+            self.estimator.command(t, c.thrust, &c.body_rates);
         }
         let (position, velocity, valid) = match estimate {
             Some(s) => (s.position, s.velocity, true),
             None => (Vector3::zeros(), Vector3::zeros(), false),
         };
-        let c = Command { thrust, rates };
         FlightOutputs {
-            command: command.map(|_| c),
+            command,
             estimate: FlightEstimate {
                 position,
                 velocity,

@@ -1,8 +1,10 @@
 //! The byte form of the UAV cores' inputs and outputs
 //! ([`Record`](crate::record::Record)), and the cores as [`Core`]s.
 
+use teleop_control::uav::{CommandFlags, UavCommand};
+
 use super::flight::{
-    Command, Desired, Flight, FlightEstimate, FlightInputs, FlightOutputs, MocapEnd, MocapFrame,
+    Desired, Flight, FlightEstimate, FlightInputs, FlightOutputs, MocapEnd, MocapFrame,
 };
 use super::master::{
     Feedback, HapticSample, Master, MasterBooks, MasterInputs, MasterOutputs, QPacket,
@@ -127,7 +129,19 @@ record_struct!(FlightInputs {
     end,
     desired
 });
-record_struct!(Command { thrust, rates });
+impl Record for CommandFlags {
+    fn put(&self, w: &mut Writer<'_>) -> Result<(), RecordError> {
+        self.0.put(w)
+    }
+    fn take(r: &mut Reader<'_>) -> Result<Self, RecordError> {
+        u8::take(r).map(CommandFlags)
+    }
+}
+record_struct!(UavCommand {
+    thrust,
+    body_rates,
+    flags
+});
 record_struct!(FlightEstimate {
     position,
     velocity,

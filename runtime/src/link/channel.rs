@@ -64,7 +64,8 @@ impl Transport for ChannelTransport {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use teleop_sim::channel::Direction;
+    use teleop_link::wire::Direction;
+    use teleop_sim::channel::LinkStream;
 
     fn params(toml: &str) -> ChannelParams {
         toml::from_str(toml).unwrap()
@@ -75,7 +76,7 @@ mod tests {
         let p = params(
             "send_period = 0.01\ncapacity = 16\ndelay = { kind = \"constant\", delay = 0.1 }\nloss = { kind = \"none\" }\nduplicate_probability = 0.0",
         );
-        let mut t = ChannelTransport::new(p, Direction::MasterToSlave.rng(1)).unwrap();
+        let mut t = ChannelTransport::new(p, Direction::Up.rng(1)).unwrap();
         t.send(1.0, &[7; 72]).unwrap();
         assert!(t.receive(1.099).is_none());
         let f = t.receive(1.1).unwrap();

@@ -117,7 +117,8 @@ wmr_outbound! {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use teleop_topics::{Header, flags};
+    use teleop_link::wire::flags;
+    use teleop_topics::Header;
 
     #[test]
     fn an_up_sample_round_trips_through_the_wire() {
@@ -142,7 +143,6 @@ mod tests {
         assert_eq!(p.echo, wire_echo(&u.link));
         assert_eq!((p.echo.seq, p.echo.age_ns), (4, 5));
         assert!(p.reengage());
-        assert_eq!(flags::REENGAGE, teleop_link::wire::flags::REENGAGE);
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //! replay it (`teleop replay`).
 
 use teleop_control::uav::DesiredTrajectory;
-use teleop_drivers::traits::{MotionCapture, Uav, UavCommand};
+use teleop_drivers::traits::{MotionCapture, Uav};
 use teleop_drivers::{Error as _, ErrorKind};
 use teleop_roles::Nanos;
 use teleop_roles::received::Received;
@@ -65,7 +65,7 @@ pub fn uav_estimate_sample(e: &FlightEstimate) -> UavEstimateSample {
         valid: u32::from(e.valid),
         saturated: u32::from(e.saturated),
         thrust: e.command.thrust,
-        rates: arr(&e.command.rates),
+        rates: arr(&e.command.body_rates),
         bad_inputs: e.bad_inputs,
         origin_t_ns: e.origin_t.0,
         ..Default::default()
@@ -169,14 +169,10 @@ impl<U: Uav, M: MotionCapture> FlightLoop<U, M> {
         let out = self.core.tick(now, &core_in);
         self.ports.frames.publish(now, &core_in, &out);
         // Nothing written when the vehicle is lost: its failsafe flies.
-        if let Some(c) = &out.command {
-            let c = UavCommand {
-                thrust: c.thrust,
-                rates: c.rates,
-            };
-            if self.uav.write(t, dt, &c).is_err() {
-                self.write_errors += 1;
-            }
+        if let Some(c) = &out.command
+            && self.uav.write(t, dt, c).is_err()
+        {
+            self.write_errors += 1;
         }
         let _ = self
             .ports

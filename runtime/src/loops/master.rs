@@ -15,13 +15,14 @@
 use teleop_control::master::HapticMaster;
 use teleop_drivers::ErrorCounts;
 use teleop_drivers::traits::{HapticDevice, HapticReading};
+use teleop_link::wire::flags;
 use teleop_roles::Nanos;
 use teleop_roles::session::{SESSION_ROWS, SessionEnergy, SessionLedger};
 use teleop_roles::uav::master::{
     Feedback, HapticSample, MAX_FEEDBACK, Master, MasterBooks, QPacket,
 };
 use teleop_sim::scenario::uav::teleop::link_state_code;
-use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample, flags};
+use teleop_topics::{MASTER_MAX_PACKETS, MasterInputs, MasterState, Publisher, UpSample};
 
 use super::core_frames::CoreFrames;
 use super::late_write::LateWrites;

@@ -11,13 +11,14 @@
 //! session and the echo of the newest `q(k)` the core accepted.
 
 use teleop_control::watchdog::LinkWatchdog;
+use teleop_link::wire::flags;
 use teleop_roles::Nanos;
 use teleop_roles::session::SessionLedger;
 use teleop_roles::uav::virtual_environment::{MAX_UP, UavEstimate, UpPacket, VeState};
 use teleop_roles::uav::{VeInputs, VirtualEnvironment};
 use teleop_sim::scenario::uav::teleop::link_state_code;
 use teleop_topics::{
-    DownSample, Publisher, Subscriber, UavEstimateSample, VP_MAX_PACKETS, VpInputs, VpState, flags,
+    DownSample, Publisher, Subscriber, UavEstimateSample, VP_MAX_PACKETS, VpInputs, VpState,
 };
 
 use super::core_frames::CoreFrames;

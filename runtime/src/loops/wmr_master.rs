@@ -12,9 +12,10 @@ use nalgebra::{Vector2, Vector3};
 use teleop_control::watchdog::LinkState;
 use teleop_control::wmr::{SlaveToMaster, WmrMaster};
 use teleop_drivers::traits::HapticDevice;
+use teleop_link::wire::flags;
 use teleop_roles::Nanos;
 use teleop_roles::wmr::{MAX_PACKETS, StickReading, WmrMasterCore, WmrMasterInputs};
-use teleop_topics::{Publisher, WmrMasterBooks, WmrUpSample, flags};
+use teleop_topics::{Publisher, WmrMasterBooks, WmrUpSample};
 
 use super::core_frames::CoreFrames;
 use super::late_write::LateWrites;

@@ -9,7 +9,8 @@ use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use teleop_sim::channel::{ChannelParams, Direction};
+use teleop_link::wire::Direction;
+use teleop_sim::channel::{ChannelParams, LinkStream};
 use teleop_topics::{Node, Topic, WireFrame, open_node, streams};
 
 use super::Role;
@@ -149,8 +150,8 @@ fn relay<P: crate::link::Outbound, T: Transport + 'static>(
 fn emulated(node: &Node, plan: &LinkPlan, dir: Direction) -> Result<Box<dyn Pump>, String> {
     let seed = plan.rt.rt.seed;
     let params = match dir {
-        Direction::MasterToSlave => &plan.up,
-        Direction::SlaveToMaster => &plan.down,
+        Direction::Up => &plan.up,
+        Direction::Down => &plan.down,
     };
     let t = ChannelTransport::new(params.clone(), dir.rng(seed)).map_err(e(dir.key()))?;
     let (up, down) = ("master_to_slave", "slave_to_master");
@@ -159,18 +160,12 @@ fn emulated(node: &Node, plan: &LinkPlan, dir: Direction) -> Result<Box<dyn Pump
         Some(&streams::MASTER_FROM_SLAVE),
     );
     match (plan.packets, dir) {
-        (Packets::Uav, Direction::MasterToSlave) => {
-            relay(node, up, Some(&streams::MASTER_TO_SLAVE), t, s2m)
-        }
-        (Packets::Uav, Direction::SlaveToMaster) => {
+        (Packets::Uav, Direction::Up) => relay(node, up, Some(&streams::MASTER_TO_SLAVE), t, s2m),
+        (Packets::Uav, Direction::Down) => {
             relay(node, down, Some(&streams::SLAVE_TO_MASTER), t, m2s)
         }
-        (Packets::Wmr, Direction::MasterToSlave) => {
-            relay(node, up, Some(&streams::WMR_TO_SLAVE), t, s2m)
-        }
-        (Packets::Wmr, Direction::SlaveToMaster) => {
-            relay(node, down, Some(&streams::WMR_TO_MASTER), t, m2s)
-        }
+        (Packets::Wmr, Direction::Up) => relay(node, up, Some(&streams::WMR_TO_SLAVE), t, s2m),
+        (Packets::Wmr, Direction::Down) => relay(node, down, Some(&streams::WMR_TO_MASTER), t, m2s),
     }
 }
 
@@ -273,10 +268,10 @@ fn relays(node: &Node, cfg: &LinkPlan, role: Role) -> Result<Vec<Box<dyn Pump>>,
         TransportKind::Emulated => {
             let mut v = Vec::new();
             if slave {
-                v.push(emulated(node, cfg, Direction::MasterToSlave)?);
+                v.push(emulated(node, cfg, Direction::Up)?);
             }
             if master {
-                v.push(emulated(node, cfg, Direction::SlaveToMaster)?);
+                v.push(emulated(node, cfg, Direction::Down)?);
             }
             Ok(v)
         }

@@ -1,5 +1,5 @@
 //! The network channel model: one direction of the Internet between master
-//! and slave (thesis ch. 5.1; DESIGN.md "The network link").
+//! and slave (thesis ch. 5.1; errata item 22 in `docs/errata.md`).
 //!
 //! The thesis's experiments ran over a WLAN with data buffering that set a
 //! randomly varying one-way delay (0.125-0.175 s or 0.5-1.0 s), about 90 %
@@ -26,7 +26,7 @@ mod params;
 mod stats;
 
 pub use delay::{DelayModel, DelaySampler};
-pub use direction::Direction;
+pub use direction::LinkStream;
 pub use loss::{LossModel, LossState};
 pub use model::{Channel, Delivery, SendOutcome};
 pub use params::{ChannelParams, MAX_CAPACITY};

@@ -89,9 +89,11 @@ impl Default for Pose {
     }
 }
 
-/// One motion-capture frame.
+/// One sample of the simulated motion-capture system: the frame with its
+/// number and its capture and availability times (the flight core reads
+/// it as a `teleop_roles::uav::flight::MocapFrame`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MocapFrame {
+pub struct MocapSample {
     /// Frame number (index in the schedule; skipped numbers are lost frames).
     pub frame: u64,
     /// When the pose was captured, s.
@@ -110,7 +112,7 @@ pub struct Mocap {
     params: MocapParams,
     rng: Rng,
     schedule: Schedule,
-    ring: Vec<MocapFrame>,
+    ring: Vec<MocapSample>,
     /// Index of the slot the next frame is written to.
     head: usize,
     len: usize,
@@ -123,7 +125,7 @@ impl Mocap {
     /// `Rng::fork(seed, "mocap")`).
     pub fn new(params: MocapParams, rng: Rng) -> Result<Self, ParamError> {
         params.validate()?;
-        let blank = MocapFrame {
+        let blank = MocapSample {
             frame: 0,
             t_capture: 0.0,
             t_available: 0.0,
@@ -173,7 +175,7 @@ impl Mocap {
         for i in 0..3 {
             tilt[i] = self.rng.gaussian(p.attitude_sigma);
         }
-        self.ring[self.head] = MocapFrame {
+        self.ring[self.head] = MocapSample {
             frame,
             t_capture: t,
             t_available: t + p.latency,
@@ -190,7 +192,7 @@ impl Mocap {
     /// (`t_available <= t`, within [`TIME_TOLERANCE`] so that a capture
     /// time plus latency that rounds a hair above a simulation tick still
     /// counts at that tick), if any.
-    pub fn latest(&self, t: f64) -> Option<MocapFrame> {
+    pub fn latest(&self, t: f64) -> Option<MocapSample> {
         let n = self.ring.len();
         (1..=self.len)
             .map(|back| self.ring[(self.head + n - back) % n])

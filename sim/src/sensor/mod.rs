@@ -11,6 +11,6 @@ pub mod rangefinder;
 pub mod schedule;
 
 pub use error::SensorError;
-pub use mocap::{Mocap, MocapFrame, MocapParams, Pose};
+pub use mocap::{Mocap, MocapParams, MocapSample, Pose};
 pub use rangefinder::{RANGEFINDER_COUNT, RangefinderParams, Rangefinders, Ranges};
 pub use schedule::Schedule;

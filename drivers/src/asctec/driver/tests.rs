@@ -33,7 +33,8 @@ fn rig() -> Rig {
 fn cmd() -> UavCommand {
     UavCommand {
         thrust: 10.0,
-        rates: Vector3::new(0.3, -0.3, 1.5),
+        body_rates: Vector3::new(0.3, -0.3, 1.5),
+        ..UavCommand::default()
     }
 }
 
@@ -113,7 +114,7 @@ fn fake_vehicle_on_a_pty_polls_commands_and_stops() {
             ..cmd()
         },
         UavCommand {
-            rates: Vector3::new(0.0, 0.0, 9.0),
+            body_rates: Vector3::new(0.0, 0.0, 9.0),
             ..cmd()
         },
     ] {

@@ -38,7 +38,8 @@ fn rig() -> Rig {
 fn cmd() -> UavCommand {
     UavCommand {
         thrust: 12.0,
-        rates: Vector3::new(0.2, -0.4, 0.8),
+        body_rates: Vector3::new(0.2, -0.4, 0.8),
+        ..UavCommand::default()
     }
 }
 
@@ -160,7 +161,7 @@ fn fake_vehicle_on_loopback_values_stream_rate_mode_and_stop() {
             ..cmd()
         },
         UavCommand {
-            rates: Vector3::new(0.0, 7.0, 0.0),
+            body_rates: Vector3::new(0.0, 7.0, 0.0),
             ..cmd()
         },
     ] {

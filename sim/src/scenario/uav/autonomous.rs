@@ -173,9 +173,9 @@ pub(super) fn run(
                 -d.z,
                 (s.position - d).norm(),
                 c.thrust,
-                c.rates.x,
-                c.rates.y,
-                c.rates.z,
+                c.body_rates.x,
+                c.body_rates.y,
+                c.body_rates.z,
                 w.x,
                 w.y,
             ]);

@@ -5,11 +5,11 @@
 //! runs), wired as in §5.2.
 
 use nalgebra::Vector3;
-use teleop_control::uav::{BacksteppingParams, EstimatorParams};
+use teleop_control::uav::{BacksteppingParams, EstimatorParams, UavCommand};
 use teleop_roles::Nanos;
 use teleop_roles::received::Received;
 use teleop_roles::tape::CoreTape;
-use teleop_roles::uav::flight::{Command, Desired, MAX_FRAMES, MocapEnd, MocapFrame};
+use teleop_roles::uav::flight::{Desired, MAX_FRAMES, MocapEnd, MocapFrame};
 use teleop_roles::uav::virtual_environment::UavEstimate;
 use teleop_roles::uav::{Flight, FlightInputs, FlightOutputs};
 
@@ -51,7 +51,7 @@ pub struct FlightRig {
     /// The command currently applied (held between the role's ticks, and
     /// kept when the role writes none: the simulated vehicle has no
     /// failsafe of its own).
-    pub command: Command,
+    pub command: UavCommand,
     disturbance: Vector3<f64>,
     /// The role's newest estimate, not yet read by the virtual
     /// environment.
@@ -68,9 +68,9 @@ impl FlightRig {
         let mocap =
             Mocap::new(cfg.mocap, Rng::fork(seed, "mocap")).map_err(|e| invalid("mocap", e))?;
         let flight = Self::core(cfg, Nanos::ZERO)?;
-        let command = Command {
+        let command = UavCommand {
             thrust: cfg.backstepping.hover_thrust(),
-            rates: Vector3::zeros(),
+            ..UavCommand::default()
         };
         Ok(Self {
             quad,
@@ -174,7 +174,7 @@ impl FlightRig {
         self.disturbance = deck.wind(|| wind.step(dt))?;
         let input = QuadrotorInput {
             thrust: self.command.thrust,
-            rates: self.command.rates,
+            rates: self.command.body_rates,
             disturbance: self.disturbance,
         };
         self.quad

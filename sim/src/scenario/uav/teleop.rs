@@ -17,6 +17,7 @@ use serde::Deserialize;
 use teleop_control::master::{HapticParams, predicted_contact_force, predicted_free_flight_force};
 use teleop_control::virtual_point::VirtualPointParams;
 use teleop_control::watchdog::{LinkState, WatchdogParams};
+use teleop_link::wire::Direction;
 use teleop_roles::Nanos;
 use teleop_roles::tape::CoreTape;
 use teleop_roles::uav::master::{Feedback, HapticSample};
@@ -27,7 +28,7 @@ use super::balance::{Balance, BooksSample};
 use super::reengage::{Presses, Reengage};
 use super::rig::{FlightConfig, FlightRig};
 use super::wire::Wire;
-use crate::channel::{Channel, ChannelParams, Direction};
+use crate::channel::{Channel, ChannelParams, LinkStream};
 use crate::figure::{Panel, Shape};
 use crate::operator::{HandModel, OperatorSpec, RandomOperator};
 use crate::plant::{Phantom, PhantomInput, PhantomParams};
@@ -38,7 +39,7 @@ use crate::scenario::common::{
 use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::summary::{PacketCounts, Summary};
-use crate::tape::{Deck, LinkSummary, Numbered, Tape, TapedChannel, Way};
+use crate::tape::{Deck, LinkSummary, Numbered, Tape, TapedChannel};
 use crate::trace::Trace;
 
 /// The session id of every packet of a lockstep run (one process per
@@ -310,13 +311,13 @@ pub(super) fn run(
     let mut operator = operator_for(&cfg, seed)?
         .build()
         .map_err(|e| invalid("operator", e))?;
-    let (m2s, s2m) = (Direction::MasterToSlave, Direction::SlaveToMaster);
+    let (m2s, s2m) = (Direction::Up, Direction::Down);
     let up: Channel<UpPacket> = Channel::new(cfg.link.master_to_slave.clone(), m2s.rng(seed))
         .map_err(|e| invalid(m2s.key(), e))?;
     let down: Channel<Feedback> = Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
         .map_err(|e| invalid(s2m.key(), e))?;
-    let mut up = Wire::new(TapedChannel::new(up, Way::Up));
-    let mut down = Wire::new(TapedChannel::new(down, Way::Down));
+    let mut up = Wire::new(TapedChannel::new(up, Direction::Up));
+    let mut down = Wire::new(TapedChannel::new(down, Direction::Down));
     let mut rig = FlightRig::new(&cfg.flight(), start, seed)?;
     if cfg.run.record_cores {
         rig.record_core();

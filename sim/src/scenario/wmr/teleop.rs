@@ -41,6 +41,7 @@ use teleop_control::wmr::{
     WmrMeasurement, WmrMode, WmrScaling, WmrSlave, WmrSlaveParams, predicted_cruising_force,
     predicted_hard_contact_force,
 };
+use teleop_link::wire::Direction;
 use teleop_roles::Nanos;
 use teleop_roles::tape::CoreTape;
 use teleop_roles::wmr::{
@@ -50,7 +51,7 @@ use teleop_roles::wmr::{
 
 use super::driver::{Driver, DriverParams};
 use super::robot::Robot;
-use crate::channel::{Channel, ChannelParams, Direction};
+use crate::channel::{Channel, ChannelParams, LinkStream};
 use crate::figure::{Panel, Shape};
 use crate::operator::{HandModel, Operator, OperatorSpec, RandomOperator};
 use crate::plant::{
@@ -63,7 +64,7 @@ use crate::scenario::config::{self, invalid};
 use crate::scenario::{FigureSpec, Outcome, Progress, ScenarioError};
 use crate::sensor::{RangefinderParams, Rangefinders};
 use crate::summary::{PacketCounts, Summary};
-use crate::tape::{Deck, LinkSummary, Numbered, Tape, TapedChannel, Way};
+use crate::tape::{Deck, LinkSummary, Numbered, Tape, TapedChannel};
 use crate::trace::Trace;
 use crate::world::{Obstacle, World, WorldDesc};
 
@@ -512,14 +513,14 @@ pub(super) fn run(
         reason: e.reason,
     })?;
     let mut hand = hand_for(&cfg, seed)?;
-    let (m2s, s2m) = (Direction::MasterToSlave, Direction::SlaveToMaster);
+    let (m2s, s2m) = (Direction::Up, Direction::Down);
     let up: Channel<MasterToSlave> = Channel::new(cfg.link.master_to_slave.clone(), m2s.rng(seed))
         .map_err(|e| invalid(m2s.key(), e))?;
     let down: Channel<SlaveToMaster> =
         Channel::new(cfg.link.slave_to_master.clone(), s2m.rng(seed))
             .map_err(|e| invalid(s2m.key(), e))?;
-    let mut up = TapedChannel::new(up, Way::Up);
-    let mut down = TapedChannel::new(down, Way::Down);
+    let mut up = TapedChannel::new(up, Direction::Up);
+    let mut down = TapedChannel::new(down, Direction::Down);
 
     let pspm_on = cfg.master.use_pspm;
     let w = sc.two_port_weight();
