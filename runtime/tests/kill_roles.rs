@@ -374,9 +374,13 @@ fn a_killed_plant_leaves_the_loops_in_their_safe_states_and_a_new_one_is_flown_a
     let s = r.loops("slave");
     let lost = count(&s, &["counts", "flight", "lost_ticks"]);
     assert!(lost > 50, "lost ticks {lost}: {s}");
+    // 100 Hz frames: the old plant's 4 s give about 400, the new one's
+    // about 550 more (932-933 measured). A new plant whose frames were
+    // refused stays near 400; one slow to start on a loaded host (777
+    // and 826 measured in full-suite runs) does not.
     let frames = count(&s, &["counts", "flight", "frames"]);
     assert!(
-        frames > 800,
+        frames > 600,
         "frames {frames}: the new plant's were refused? {s}"
     );
     // The killed plant's node is gone (removed by the new plant or by any
@@ -413,8 +417,13 @@ fn a_killed_plant_leaves_the_loops_in_their_safe_states_and_a_new_one_is_flown_a
         stopped < 0.02,
         "VP moved at {stopped} m/s with the vehicle lost\n{log}"
     );
-    // ...waits for the new operator's re-engage...
-    let press = t[seen_again] + 3.0;
+    // ...waits for the new operator's re-engage, which its script presses
+    // 3 s after the new plant's own start (the run's end less the plant's
+    // duration, given to 0.1 s), not after the recorder first sees its
+    // truth: on a loaded host that came up to 0.5 s later, and an
+    // engagement after the real press looked early ("engaged at 9.43 s").
+    let plant_start = RUN - r.restarted("plant")["duration_s"].as_f64().unwrap();
+    let press = plant_start + 3.0 - 0.05;
     for i in tr.rows(t[seen_again], press) {
         assert_ne!(
             link[i], 0.0,
