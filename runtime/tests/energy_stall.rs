@@ -206,12 +206,27 @@ fn late_force_writes_without_the_actuators_work_fail_the_storage_check() {
 fn wmr_stalled(out: &Path, log: &str) -> serde_json::Value {
     let summary = json(&out.join("summary.json"));
     // 60 ms without a master tick: 55 plant steps without force at least
-    // (the hold takes 2.5 of them); 80 ms without a plant sample: the
-    // readings older than 20 ms refused, 55 of them at least.
+    // (the hold takes 2.5 of them; the plant catches its missed steps up,
+    // so this counts simulated time).
     let stale = figure(&summary, "rt_plant_stale_force_ticks");
-    let refused = figure(&summary, "rt_master_bad_readings");
     assert!(stale >= 55.0, "stale force ticks {stale}\n{log}");
-    assert!(refused >= 55.0, "refused readings {refused}\n{log}");
+    // 80 ms without a plant sample: the readings older than the driver's
+    // 20 ms timeout are refused. How many is the master's ticks in those
+    // 60 ms (60 on a quiet host; 52 on a loaded CI host whose master
+    // skipped periods), so the count only shows that it happened. What the
+    // law was given is bounded by the timeout itself (theory: nothing
+    // older than 20 ms; 1 µs for the seconds' rounding), and the stall
+    // shows in it: a running plant's samples are a period or two old, the
+    // stalled plant's reach the timeout before they are refused (above
+    // 10 ms unless the master skipped all ten periods before). A driver
+    // that took the stale samples gives the law one of up to 80 ms.
+    let refused = figure(&summary, "rt_master_bad_readings");
+    let oldest = figure(&summary, "rt_master_oldest_reading_s");
+    assert!(refused >= 1.0, "refused readings {refused}\n{log}");
+    assert!(
+        (0.010..=0.020_001).contains(&oldest),
+        "oldest reading given to the law {oldest} s (the timeout 0.020 s)\n{log}"
+    );
     summary
 }
 

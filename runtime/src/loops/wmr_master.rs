@@ -73,6 +73,7 @@ pub struct WmrMasterLoop<D: HapticDevice> {
     inputs: WmrMasterInputs,
     wire: [Option<Received>; MAX_PACKETS],
     counts: WmrMasterCounts,
+    oldest_reading_s: f64,
     late_writes: Option<LateWrites>,
 }
 
@@ -99,6 +100,7 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
             inputs: WmrMasterInputs::default(),
             wire: [None; MAX_PACKETS],
             counts: WmrMasterCounts::default(),
+            oldest_reading_s: 0.0,
             late_writes: None,
         }
     }
@@ -114,8 +116,9 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
     /// the last.
     pub fn tick(&mut self, t: f64, dt: f64) {
         let reading = self.device.read(t, dt).ok();
-        if reading.is_none() {
-            self.counts.bad_readings += 1;
+        match reading {
+            Some(r) => self.oldest_reading_s = self.oldest_reading_s.max(t - r.t),
+            None => self.counts.bad_readings += 1,
         }
         self.inputs.reading = reading.map(|r| StickReading {
             q: Vector2::new(r.position.x, r.position.y),
@@ -216,6 +219,14 @@ impl<D: HapticDevice> WmrMasterLoop<D> {
     /// The counts so far.
     pub fn counts(&self) -> WmrMasterCounts {
         self.counts
+    }
+
+    /// The age (`t` of the tick less the reading's own `t`) of the oldest
+    /// reading the device gave the law, in s: never above the driver's
+    /// staleness timeout (20 ms over `haptic/state`), whatever the
+    /// loop's own scheduling did.
+    pub fn oldest_reading_s(&self) -> f64 {
+        self.oldest_reading_s
     }
 
     /// Ticks whose frame did not reach `core/wmr_master`.

@@ -85,6 +85,7 @@ pub fn outcome(cfg: &WmrRunConfig, r: &WmrRunResult) -> Option<Outcome> {
         );
         summary.figure("rt_master_bad_readings", ma.counts.bad_readings as f64);
         summary.figure("rt_master_releases", ma.releases as f64);
+        summary.figure("rt_master_oldest_reading_s", ma.oldest_reading_s);
         summary.figure("rt_slave_bad_odometry", sv.counts.bad_readings as f64);
         summary.figure("rt_slave_sonar_readings", sv.counts.sonar_readings as f64);
         summary.figure("rt_slave_sonar_errors", sv.counts.sonar_errors as f64);
@@ -214,7 +215,7 @@ fn counts(r: &WmrRunResult) -> serde_json::Map<String, serde_json::Value> {
                 "malformed": c.malformed,
                 "received": m.received, "accepted": m.accepted, "modulated": m.modulated,
                 "rejected": m.rejected, "sent": c.sent, "releases": m.releases,
-                "late_writes": c.late_writes,
+                "late_writes": c.late_writes, "oldest_reading_s": m.oldest_reading_s,
                 "frames": receiver(&m.link), "frames_lost": m.frames_lost,
                 "watchdog_trips": m.trips,
                 "sessions": link_report::gate_json(m.session, c.sent, &m.sessions),

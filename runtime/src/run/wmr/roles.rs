@@ -68,6 +68,9 @@ pub struct WmrMasterSummary {
     pub received: u64,
     /// Stretches of zero force booked as such (the amplifier let go).
     pub releases: u64,
+    /// The oldest reading given to the law, its age in s
+    /// ([`WmrMasterLoop::oldest_reading_s`]).
+    pub oldest_reading_s: f64,
     /// Ticks whose frame did not reach `core/wmr_master`.
     pub frames_lost: u64,
     /// Links lost (silences past `T_hold`, slave restarts).
@@ -96,6 +99,7 @@ impl<D: HapticDevice> RtLoop for WmrMasterLoop<D> {
             modulated: c.modulated,
             received: c.received,
             releases: c.releases,
+            oldest_reading_s: self.oldest_reading_s(),
             frames_lost: self.frames_lost(),
             trips: self.peer().trips(),
             sessions: *self.peer().sessions(),
