@@ -245,8 +245,10 @@ fn a_stalled_wmr_master_and_plant_are_booked_and_the_storage_inequality_holds() 
     let releases = figure(&summary, "rt_master_releases");
     assert!(releases >= 1.0, "no release booked\n{log}");
     println!(
-        "wmr stalls booked: {releases} releases, storage margin {} J",
-        check(&summary, "storage_margin_J")["value"]
+        "wmr stalls booked: {releases} releases, storage margin {} J; {} readings refused, the oldest given {} s",
+        check(&summary, "storage_margin_J")["value"],
+        figure(&summary, "rt_master_bad_readings"),
+        figure(&summary, "rt_master_oldest_reading_s")
     );
 }
 
