@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::executor::{
+use teleop_rt::{
     Clock, MonotonicClock, RtReport, RtSettings, Steal, apply, read_cpu_times, spawn_periodic,
 };
 

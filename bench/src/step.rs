@@ -21,7 +21,7 @@ use teleop_control::virtual_point::{Obstacle, Obstacles, VirtualPoint, VirtualPo
 use teleop_control::wmr::{
     WmrMaster, WmrMasterParams, WmrMeasurement, WmrMode, WmrScaling, WmrSlave, WmrSlaveParams,
 };
-use teleop_runtime::executor::{Clock, MonotonicClock, RtSettings, apply};
+use teleop_rt::{Clock, MonotonicClock, RtSettings, apply};
 
 use crate::config::StepConfig;
 use crate::stats::Percentiles;

@@ -1,11 +1,7 @@
-//! teleop-runtime: runs the control loops of teleop on real-time threads.
+//! teleop-runtime: runs the control loops of teleop on real-time threads
+//! (the threads themselves, their deadlines and the systemd watchdog are
+//! `teleop-rt`'s).
 //!
-//! - [`executor`]: absolute-deadline periodic loops
-//!   (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`) that count and
-//!   skip missed periods, with lateness and compute-time histograms, the
-//!   CPU steal seen over a run, and the thread setup (name, CPU pin,
-//!   `SCHED_FIFO`, `mlockall`, stack pre-touch) whose refusals are reported
-//!   plainly.
 //! - [`loops`]: the plant (hardware in the loop), master, virtual-point and
 //!   flight loops, wired through iceoryx2 topics and the driver traits.
 //! - [`link`]: the network link between master and slave: one
@@ -22,7 +18,6 @@
 //!   determinism contract of `teleop replay`.
 
 pub mod config;
-pub mod executor;
 pub mod link;
 pub mod live;
 pub mod logging;
@@ -30,4 +25,3 @@ pub mod loops;
 pub mod record;
 pub mod replay;
 pub mod run;
-pub mod supervisor;

@@ -8,10 +8,9 @@ mod cli;
 
 /// Real-time loop threads take their small blocks (iceoryx2 allocates one
 /// per published sample) from a pool made at start-up; see
-/// `teleop_runtime::executor::pool`.
+/// `teleop_rt::pool`.
 #[global_allocator]
-static ALLOCATOR: teleop_runtime::executor::pool::PoolAllocator =
-    teleop_runtime::executor::pool::PoolAllocator;
+static ALLOCATOR: teleop_rt::pool::PoolAllocator = teleop_rt::pool::PoolAllocator;
 
 /// Haptic teleoperation of a WMR or a quadrotor over the Internet, made
 /// passive by PSPM.

@@ -17,8 +17,8 @@ use std::sync::Arc;
 
 use teleop_alloc_count::{Counting, thread_allocations};
 
+use teleop_rt::pool::{self, PoolAllocator};
 use teleop_runtime::config::RunConfig;
-use teleop_runtime::executor::pool::{self, PoolAllocator};
 use teleop_runtime::link::session;
 use teleop_runtime::run::{Role, link, roles};
 use teleop_topics::open_node;

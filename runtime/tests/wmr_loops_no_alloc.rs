@@ -11,8 +11,8 @@ use std::sync::Arc;
 
 use teleop_alloc_count::{Counting, thread_allocations};
 
+use teleop_rt::pool::{self, PoolAllocator};
 use teleop_runtime::config::{AnyRunConfig, WmrRunConfig};
-use teleop_runtime::executor::pool::{self, PoolAllocator};
 use teleop_runtime::link::session;
 use teleop_runtime::run::link::{LinkPlan, RelaySet};
 use teleop_runtime::run::wmr::roles;

@@ -30,8 +30,8 @@ use std::time::{Duration, Instant};
 use teleop_drivers::pioneer::codec::{
     Arg, Command, FLAG_MOTORS_ENABLED, Framer, RobotId, Sip, SonarReading, command,
 };
+use teleop_rt::{Clock, MonotonicClock};
 use teleop_runtime::config::AnyRunConfig;
-use teleop_runtime::executor::{Clock, MonotonicClock};
 use teleop_runtime::run::thread::RtLoop;
 use teleop_runtime::run::wmr::roles;
 use teleop_topics::open_node;

@@ -4,7 +4,7 @@
 //! Receiving allocates nothing. Publishing allocates once per sample
 //! inside iceoryx2 0.10 (a 48-byte `Arc` per loan, `ChunkMutSharedState`);
 //! the runtime's real-time threads serve it from a preallocated pool
-//! (`teleop_runtime::executor::pool`). Either side allocates while iceoryx2
+//! (`teleop_rt::pool`). Either side allocates while iceoryx2
 //! connects it to a peer port that appeared since the last call.
 
 use iceoryx2::prelude::*;

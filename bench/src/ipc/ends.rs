@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
-use teleop_runtime::executor::{Clock, MonotonicClock, Periodic, RtSettings, apply};
+use teleop_rt::{Clock, MonotonicClock, Periodic, RtSettings, apply};
 
 use super::transport::{Msg, Rx, TransportError, Tx};
 use super::{Case, Pacing, Waiting};

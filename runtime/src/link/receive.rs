@@ -6,7 +6,7 @@ use teleop_link::wire::{Direction, Packet, RejectCounts, SampleKind};
 use teleop_topics::{ReceiveError, Subscriber, WireFrame};
 
 use super::RoundTrips;
-use crate::executor::Histogram;
+use teleop_rt::Histogram;
 
 /// One-way delays of the packets a [`LinkReceiver`] decoded: delivery
 /// time (the relay's stamp) minus send time (the packet's). The two stamps

@@ -5,7 +5,7 @@
 
 use teleop_link::wire::Echo;
 
-use crate::executor::Histogram;
+use teleop_rt::Histogram;
 
 /// One round trip per packet of ours the peer echoed: the first packet
 /// that echoes a sequence number newer than the last measured one (later

@@ -15,8 +15,8 @@ use teleop_topics::{Node, Topic, WireFrame, open_node, streams};
 
 use super::Role;
 use crate::config::{RtPart, RunConfig, TransportKind, WmrRunConfig};
-use crate::executor::{MonotonicClock, Periodic};
 use crate::link::{ChannelTransport, Outbound, Relay, RelayStats, Transport};
+use teleop_rt::{MonotonicClock, Periodic};
 
 /// What the relays of a process counted.
 #[derive(Debug, Clone, Default)]

@@ -5,8 +5,8 @@
 use serde_json::{Value, json};
 use teleop_sim::summary::Summary;
 
-use crate::executor::Histogram;
 use teleop_roles::session::{PeerSession, SessionEnergy, SessionLedger};
+use teleop_rt::Histogram;
 
 use crate::link::DelayStats;
 

@@ -25,13 +25,13 @@ use std::time::Duration;
 use teleop_topics::open_node;
 
 use crate::config::{RunConfig, ThreadSpec};
-use crate::executor::{Clock, MonotonicClock, RtSettings};
 use crate::live::{LiveError, LiveServer};
 use crate::record::progress::RunProgress;
 use crate::record::sink::TopicSink;
-use crate::supervisor::{self, Heartbeat, SupervisorReport};
 use recorder::Recording;
 use roles::{FlightSummary, MasterSummary, VpSummary};
+use teleop_rt::supervisor::{self, Heartbeat, SupervisorReport};
+use teleop_rt::{Clock, MonotonicClock, RtSettings};
 use thread::{LoopFailure, LoopOutcome, LoopSpec, RtLoop, spawn_loop};
 
 /// Which part of the system this process runs.
@@ -129,7 +129,7 @@ pub struct LoopRow {
     /// The loop.
     pub name: String,
     /// The loop's full report (settings' fate, histograms, steal).
-    pub report: crate::executor::LoopReport,
+    pub report: teleop_rt::LoopReport,
     /// The allocator calls of its cycles.
     pub allocations: thread::AllocationReport,
 }

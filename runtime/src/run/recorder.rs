@@ -28,7 +28,6 @@ use teleop_topics::{
 };
 
 use super::silence::{Silence, StreamWatch, silent_after};
-use crate::executor::{Clock, MonotonicClock, Periodic};
 use crate::loops::v3;
 use crate::record::core_frames::CoreChannels;
 use crate::record::core_starts::CORES_METADATA;
@@ -36,6 +35,7 @@ use crate::record::json::JsonMessage;
 use crate::record::run_trace::RunTrace;
 use crate::record::sink::TopicSink;
 use teleop_roles::Nanos;
+use teleop_rt::{Clock, MonotonicClock, Periodic};
 
 /// Master states and device states kept to pair them for the storage
 /// check (the master's state names the device reading it used).

@@ -14,7 +14,7 @@ use teleop_sim::summary::PacketCounts;
 use super::link::LinkSummary;
 use super::{LoopRow, Role, RunResult, link_report};
 use crate::config::RunConfig;
-use crate::executor::Outcome as RtOutcome;
+use teleop_rt::Outcome as RtOutcome;
 
 /// The scenario's name in the report of an rt run.
 pub const NAME: &str = "uav_teleop_rt";
@@ -359,7 +359,7 @@ fn loop_rows_json(loops: &[LoopRow]) -> Vec<serde_json::Value> {
         .iter()
         .map(|l| {
             let st = &l.report.stats;
-            let h = |h: &crate::executor::Histogram| {
+            let h = |h: &teleop_rt::Histogram| {
                 serde_json::json!({
                     "p50_ns": h.p50(), "p99_ns": h.p99(), "p99_9_ns": h.p99_9(),
                     "p99_99_ns": h.p99_99(), "max_ns": h.max(), "mean_ns": h.mean(),

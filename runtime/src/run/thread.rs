@@ -16,12 +16,12 @@ use std::thread::JoinHandle;
 
 use teleop_topics::{LoopDiag, LoopName, Node, Publisher, open_node, streams};
 
-use crate::executor::pool;
-use crate::executor::{
+use teleop_roles::Nanos;
+use teleop_rt::pool;
+use teleop_rt::supervisor::Heartbeat;
+use teleop_rt::{
     Clock, LoopReport, MonotonicClock, Periodic, Refusal, RtSettings, Steal, apply, read_cpu_times,
 };
-use crate::supervisor::Heartbeat;
-use teleop_roles::Nanos;
 
 /// A loop a run drives: `tick` every period, `safe_stop` once at the end.
 pub trait RtLoop {
@@ -238,7 +238,7 @@ fn publish_diag(
     steal_fraction: f64,
 ) {
     let s = periodic.stats();
-    let q = |h: &crate::executor::Histogram| [h.p50(), h.p99(), h.p99_9(), h.max()];
+    let q = |h: &teleop_rt::Histogram| [h.p50(), h.p99(), h.p99_9(), h.max()];
     let _ = diag.publish(
         periodic.clock().now(),
         LoopDiag {

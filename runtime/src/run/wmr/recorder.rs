@@ -29,7 +29,6 @@ use teleop_topics::{
 };
 
 use super::books::WmrBooks;
-use crate::executor::{Clock, MonotonicClock, Periodic};
 use crate::record::core_starts::{CoreSource, CoreStart, CoreStarts};
 use crate::record::json::JsonMessage;
 use crate::record::mcap::McapError;
@@ -37,6 +36,7 @@ use crate::record::run_trace::RunTrace;
 use crate::record::sink::TopicSink;
 use crate::run::silence::{Silence, StreamWatch, silent_after};
 use teleop_roles::Nanos;
+use teleop_rt::{Clock, MonotonicClock, Periodic};
 use teleop_sim::world::World;
 
 /// Device steps kept to pair the master's books with (1 s at 1 kHz: the

@@ -12,7 +12,6 @@ use teleop_sim::scenario::wmr::teleop::{master_core, slave_core};
 use teleop_topics::{Node, streams};
 
 use crate::config::WmrRunConfig;
-use crate::executor::{Clock, MonotonicClock};
 use crate::link::{LinkReceiver, ReceiverCounts};
 use crate::loops::core_frames::CoreFrames;
 use crate::loops::wmr_master::{WmrMasterCounts, WmrMasterLoop, WmrMasterPorts};
@@ -20,6 +19,7 @@ use crate::loops::wmr_plant::{WmrPlantCounts, WmrPlantLoop};
 use crate::loops::wmr_slave::{WmrSlaveCounts, WmrSlaveLoop, WmrSlavePorts};
 use crate::record::core_starts::CoreStart;
 use crate::run::thread::RtLoop;
+use teleop_rt::{Clock, MonotonicClock};
 
 fn e<E: core::fmt::Display>(what: &'static str) -> impl Fn(E) -> String {
     move |err| format!("{what}: {err}")

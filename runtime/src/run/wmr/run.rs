@@ -11,13 +11,13 @@ use teleop_topics::open_node;
 use super::recorder::{RecordOptions, WmrRecording, record};
 use super::roles::{self, WmrMasterSummary, WmrSlaveSummary};
 use crate::config::WmrRunConfig;
-use crate::executor::Clock;
 use crate::loops::wmr_plant::WmrPlantCounts;
 use crate::record::sink::TopicSink;
 use crate::run::link::{LinkPlan, LinkSummary};
 use crate::run::{
     Launch, LoopRow, Role, RunError, join, launch, start_live, supervise_until_end, wind_down,
 };
+use teleop_rt::Clock;
 
 /// What `teleop run` of a WMR scenario was asked to do.
 #[derive(Debug, Clone)]

@@ -10,9 +10,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
-use teleop_runtime::executor::{
-    Histogram, MonotonicClock, Periodic, RtSettings, SimulatedClock, spawn_periodic,
-};
+use teleop_rt::{Histogram, MonotonicClock, Periodic, RtSettings, SimulatedClock, spawn_periodic};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting::SYSTEM;

@@ -30,7 +30,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::executor::clock::{Clock, MonotonicClock};
+use crate::clock::{Clock, MonotonicClock};
 
 /// The check interval when systemd's watchdog is off.
 pub const DEFAULT_INTERVAL: Duration = Duration::from_millis(500);
@@ -585,7 +585,7 @@ pub fn spawn(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::executor::SimulatedClock;
+    use crate::SimulatedClock;
 
     /// Records what would have been sent, as the wire text.
     #[derive(Debug, Default)]

@@ -3,8 +3,8 @@
 
 use std::fmt;
 
-use super::clock::Clock;
-use super::stats::LoopStats;
+use crate::clock::Clock;
+use crate::stats::LoopStats;
 
 /// One wake-up of a [`Periodic`] loop. All times are the clock's
 /// nanoseconds.

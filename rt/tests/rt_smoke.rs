@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use teleop_runtime::executor::{LoopError, Outcome, Refusal, RtSettings, apply, spawn_periodic};
+use teleop_rt::{LoopError, Outcome, Refusal, RtSettings, apply, spawn_periodic};
 
 #[test]
 fn a_1khz_loop_accounts_for_every_period_and_reports_its_settings() {

@@ -3,7 +3,7 @@
 //! another thread, and an exhausted pool falls back to the system (and
 //! says so).
 
-use teleop_runtime::executor::pool::{self, ArmError, BLOCK, PoolAllocator};
+use teleop_rt::pool::{self, ArmError, BLOCK, PoolAllocator};
 
 #[global_allocator]
 static GLOBAL: PoolAllocator = PoolAllocator;

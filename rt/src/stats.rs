@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use super::histogram::Histogram;
+use crate::histogram::Histogram;
 
 /// The statistics of one periodic loop.
 #[derive(Debug, Clone, Default)]

@@ -20,9 +20,9 @@ use thread_priority::{
     set_thread_priority_and_policy, thread_native_id,
 };
 
-use super::clock::{Clock, MonotonicClock};
-use super::periodic::{Periodic, PeriodicError, Tick};
-use super::stats::{LoopStats, Steal, StealError, read_cpu_times};
+use crate::clock::{Clock, MonotonicClock};
+use crate::periodic::{Periodic, PeriodicError, Tick};
+use crate::stats::{LoopStats, Steal, StealError, read_cpu_times};
 
 /// How a real-time loop thread is set up.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -4,13 +4,13 @@
 //! SIGTERM or SIGINT. Prints the supervisor's report and exits 0, or 2 if a
 //! loop stalled.
 //!
-//! `cargo run -p teleop-runtime --bin teleop-notify-child -- [--period-ms P] [--stall-after N]`
+//! `cargo run -p teleop-rt --bin teleop-notify-child -- [--period-ms P] [--stall-after N]`
 //!
 //! `--stall-after N`: `beta` stops beating after N beats (its thread keeps
 //! cycling, as a loop stuck in its body would look to the supervisor).
-//! Used by `runtime/tests/notify_protocol.rs`.
+//! Used by `rt/tests/notify_protocol.rs`.
 //!
-//! Why a `[[bin]]` of the runtime crate and not an example: `cargo test`
+//! Why a `[[bin]]` of the real-time crate and not an example: `cargo test`
 //! builds every binary of the package before its integration tests and
 //! gives them its path (`CARGO_BIN_EXE_teleop-notify-child`), with the
 //! test's own profile and features; an example is not built by `cargo test
@@ -21,7 +21,7 @@
 //! own `main`, so its stdout, exit code and signal handling are its own,
 //! not libtest's (which prints its own lines, runs the test on a thread of
 //! its own and would count the do-nothing child-mode test as one passed).
-//! The cost: `cargo install teleop-runtime` installs it beside `teleop`;
+//! The cost: `cargo install teleop-rt` installs it (nothing else does);
 //! it only needs a notify socket and touches nothing else.
 
 use std::ops::ControlFlow;
@@ -30,8 +30,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use teleop_runtime::executor::{RtSettings, spawn_periodic};
-use teleop_runtime::supervisor::{self, Heartbeat};
+use teleop_rt::supervisor::{self, Heartbeat};
+use teleop_rt::{RtSettings, spawn_periodic};
 
 /// Set by SIGTERM or SIGINT.
 static TERMINATE: AtomicBool = AtomicBool::new(false);

@@ -2,7 +2,7 @@
 //! grid, overruns counted and skipped, exact lateness), the histogram
 //! against a brute-force sort, and the `/proc/stat` parser.
 
-use teleop_runtime::executor::{
+use teleop_rt::{
     Clock, CpuTimes, Histogram, Periodic, PeriodicError, SimulatedClock, Steal, StealError,
     parse_proc_stat, read_cpu_times,
 };

@@ -10,8 +10,8 @@
 //! another process turns the pings off (`sd-notify` 0.5 checks it, and
 //! accepts it unset); no `NOTIFY_SOCKET` is a silent no-op.
 //!
-//! The child is the runtime crate's test binary `teleop-notify-child`
-//! (`runtime/src/bin/teleop-notify-child.rs`), which `cargo test` builds
+//! The child is the real-time crate's test binary `teleop-notify-child`
+//! (`rt/src/bin/teleop-notify-child.rs`), which `cargo test` builds
 //! with this test and names in `CARGO_BIN_EXE_teleop-notify-child`; its
 //! doc comment says why it is a binary. [`ChildSpec`] is the one place to
 //! point this at `teleop run` instead.

@@ -1,14 +1,14 @@
 //! A 1 kHz loop for 2 s pinned to CPU 1 at SCHED_FIFO 80 with memory
 //! locked; prints the real-time report and the lateness/compute table.
 //!
-//! `cargo run --release -p teleop-runtime --example periodic [-- SECONDS [CPU]]`
+//! `cargo run --release -p teleop-rt --example periodic [-- SECONDS [CPU]]`
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use teleop_runtime::executor::{RtSettings, spawn_periodic};
+use teleop_rt::{RtSettings, spawn_periodic};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
