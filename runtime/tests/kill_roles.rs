@@ -446,7 +446,7 @@ fn a_killed_plant_leaves_the_loops_in_their_safe_states_and_a_new_one_is_flown_a
 /// overflow never blocks a publisher): each runs to the end of the run,
 /// every period executed or counted missed, under 5 % missed besides the
 /// share of its CPU the hypervisor stole (`steal_fraction`: 16-17 % in
-/// two runs on this host right after a 19-minute build, with 9 % of the
+/// two runs on this host right after long builds, with 8-9 % of the
 /// plant's periods missed) and no wake-up later than 250 ms (a loop
 /// blocked by a publisher waiting on the dead subscriber would miss every
 /// period from the kill on, two thirds of the run), and ends cleanly. The new recorder records from its start, hears every stream
