@@ -301,9 +301,19 @@ pub fn binomial_tail(k: u64, n: u64, p: f64) -> f64 {
 /// Theory: with the same rate of overruns per cycle, the `M` overruns of
 /// both sides together fall on the runtime's side each with probability
 /// `p = n_runtime / (n_runtime + n_cyclictest)` (two Poisson counts,
-/// conditioned on their sum), so the runtime's count is Binomial(M, p). It
-/// fails when a count as high as the runtime's has a probability below
-/// `missed_alpha` under that theory.
+/// conditioned on their sum), so the runtime's count is Binomial(M, p).
+///
+/// Overruns are not independent, though: a host disturbance of a fraction
+/// of a second gives one segment a burst (CI on 2026-12-25: 29 of the
+/// runtime's 33 load overruns in one 0.5 s segment, none stolen, against
+/// cyclictest's 4 spread over four), and falls on whichever side was
+/// running. So the segments, which the two sides run interleaved in pairs,
+/// are compared too: with equal rates a pair whose counts differ is the
+/// runtime's worse one with probability 1/2 (a sign test). The check fails
+/// when both are improbable below `missed_alpha`: more overruns in all,
+/// and in more of the pairs. An overrun every tenth cycle
+/// (`--inject stall=1500/10`) is worse in every pair; one burst is worse
+/// in one.
 pub fn missed_overruns(
     condition: &str,
     runtime: &Side,
@@ -321,20 +331,34 @@ pub fn missed_overruns(
     let (kr, kc) = (runtime.skips, cyclictest.skips);
     let p = nr as f64 / (nr + nc) as f64;
     let pval = binomial_tail(kr, kr + kc, p);
+    let (worse, better) =
+        runtime
+            .segments
+            .iter()
+            .zip(&cyclictest.segments)
+            .fold((0, 0), |(w, b), (r, c)| match r.skips.cmp(&c.skips) {
+                std::cmp::Ordering::Greater => (w + 1, b),
+                std::cmp::Ordering::Less => (w, b + 1),
+                std::cmp::Ordering::Equal => (w, b),
+            });
+    let pairs = binomial_tail(worse, worse + better, 0.5);
     Verdict::new(
         name,
         format!(
             "{kr} overruns in {nr} cycles ({} periods missed) vs {kc} in {nc} ({} missed); \
-             P(>= {kr} of {} | same rate) = {pval:.2e}",
+             P(>= {kr} of {} | same rate) = {pval:.2e}; more in {worse} of the {} pairs \
+             that differ: P = {pairs:.2e}",
             runtime.missed,
             cyclictest.missed,
-            kr + kc
+            kr + kc,
+            worse + better
         ),
         format!(
-            "P >= {} (binomial: two equal Poisson rates, a theory's prediction)",
+            "P >= {} for either (binomial: two equal Poisson rates; sign test of the \
+             interleaved pairs; a theory's prediction)",
             cfg.missed_alpha
         ),
-        pval >= cfg.missed_alpha,
+        pval >= cfg.missed_alpha || pairs >= cfg.missed_alpha,
     )
 }
 
@@ -693,8 +717,21 @@ mod tests {
         assert!((t.log2() + 1000.0).abs() < 1e-6, "{t}");
     }
 
+    /// Ten segments of 1000 cycles, the overruns spread evenly over them.
     fn with_overruns(skips: u64, missed: u64) -> Side {
-        let mut s = side(&[(10_000, 20, 0.0, 0)]);
+        with_segment_overruns(
+            &[skips / 10 + u64::from(!skips.is_multiple_of(10)); 10][..],
+            skips,
+            missed,
+        )
+    }
+
+    /// Ten segments with these overruns each (the totals given apart).
+    fn with_segment_overruns(per: &[u64], skips: u64, missed: u64) -> Side {
+        let mut s = side(&[(1_000, 20, 0.0, 0); 10]);
+        for (seg, &k) in s.segments.iter_mut().zip(per) {
+            seg.skips = k;
+        }
         s.skips = skips;
         s.missed = missed;
         s
@@ -715,6 +752,22 @@ mod tests {
         assert_eq!(v.status, Status::Fail, "{v}");
         let v = missed_overruns("idle", &with_overruns(9, 9), &with_overruns(0, 0), &c);
         assert_eq!(v.status, Status::Pass, "{v}");
+    }
+
+    #[test]
+    fn a_burst_in_one_segment_is_one_pair_not_many_overruns() {
+        let c = cfg();
+        // CI 2026-12-25, load: 29 of 33 in one segment; cyclictest's 4 in
+        // four others. The pooled counts alone would fail (P = 5e-7).
+        let rt = with_segment_overruns(&[0, 0, 29, 0, 1, 2, 0, 0, 1, 0], 33, 47);
+        let ct = with_segment_overruns(&[0, 1, 0, 1, 0, 0, 1, 0, 0, 1], 4, 19);
+        let v = missed_overruns("load", &rt, &ct, &c);
+        assert_eq!(v.status, Status::Pass, "{v}");
+        // The same total spread over every pair is the runtime's fault.
+        let rt = with_segment_overruns(&[4, 3, 3, 3, 4, 3, 3, 3, 4, 3], 33, 47);
+        let ct = with_segment_overruns(&[0; 10], 0, 0);
+        let v = missed_overruns("load", &rt, &ct, &c);
+        assert_eq!(v.status, Status::Fail, "{v}");
     }
 
     fn e2e(max_ms: f64) -> E2eReport {
